@@ -1,0 +1,30 @@
+# The two commands of the README: `make demo` (the main job) and `make test` (the tests).
+# Both make or reuse .venv (Python 3.12) and a render device first (scripts/bootstrap.sh).
+SHELL := /bin/bash
+VENV ?= .venv
+ENV := source $(VENV)/scvla-env.sh
+DEMO_ARGS ?=
+PYTEST_ARGS ?=
+
+.PHONY: setup demo test test-fast lint doctor clean
+
+setup:
+	@SCVLA_VENV=$(VENV) scripts/bootstrap.sh
+
+demo: setup
+	$(ENV) && scvla-demo $(DEMO_ARGS)
+
+test: setup
+	$(ENV) && python -m pytest $(PYTEST_ARGS)
+
+test-fast: setup
+	$(ENV) && python -m pytest -m "not slow" $(PYTEST_ARGS)
+
+lint: setup
+	$(ENV) && ruff check . && ruff format --check .
+
+doctor: setup
+	$(ENV) && scvla-doctor
+
+clean:
+	rm -rf outputs .pytest_cache

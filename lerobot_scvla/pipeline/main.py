@@ -1,0 +1,50 @@
+"""``scvla-demo``: the main job, on the embedded default (procedural SAPIEN objects, tiny model, CPU).
+
+It runs the longest chain of stages that exists, in order; every size is a flag, e.g.
+``scvla-demo --output_dir=outputs/demo --render.image_size=128`` or ``--stages='[doctor,render]'``.
+"""
+
+import sys
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import draccus
+
+from lerobot_scvla.pipeline.stage import RunContext, registered_stages, run_stages
+from lerobot_scvla.pipeline.stages.doctor import DoctorStageConfig
+from lerobot_scvla.pipeline.stages.render import RenderStageConfig
+
+
+@dataclass
+class DemoConfig:
+    """The main job's flags.
+
+    Attributes:
+        output_dir: where every stage writes (``<output_dir>/<stage>/``) and ``summary.json``.
+        stages: the stages to run (default: all, in order).
+    """
+
+    output_dir: Path = Path("outputs/demo")
+    stages: list[str] = field(default_factory=lambda: [s.name for s in registered_stages()])
+    doctor: DoctorStageConfig = field(default_factory=DoctorStageConfig)
+    render: RenderStageConfig = field(default_factory=RenderStageConfig)
+
+
+@draccus.wrap()
+def demo(cfg: DemoConfig) -> RunContext:
+    """Runs the main job."""
+    cfg.output_dir = Path(cfg.output_dir)
+    cfg.output_dir.mkdir(parents=True, exist_ok=True)
+    ctx = run_stages(cfg, cfg.stages, RunContext(cfg.output_dir))
+    print(f"scvla-demo: done; summary in {cfg.output_dir / 'summary.json'}")
+    return ctx
+
+
+def main() -> int:
+    """Entry point of ``scvla-demo``."""
+    demo()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,34 @@
+"""Stage ``doctor``: the set-up checks of ``scvla-doctor``; stops the run when a required one fails."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from lerobot_scvla.doctor import format_report, run_checks
+from lerobot_scvla.pipeline.stage import RunContext, stage
+
+
+@dataclass
+class DoctorStageConfig:
+    """Flags of the doctor stage.
+
+    Attributes:
+        render_timeout: seconds allowed for the render-device probe.
+    """
+
+    render_timeout: float = 180.0
+
+
+@stage("doctor")
+def run(cfg: DoctorStageConfig, ctx: RunContext) -> dict[str, Any]:
+    """Check Python, LeRobot, torch, SAPIEN, the plugin and the render device."""
+    checks = run_checks(render=True, render_timeout=cfg.render_timeout)
+    report = format_report(checks)
+    print(report)
+    (ctx.stage_dir("doctor") / "report.txt").write_text(report + "\n")
+    failed = [c.name for c in checks if not c.ok and c.required]
+    if failed:
+        raise SystemExit(f"scvla-demo: set-up checks failed ({failed}); see the fix lines above.")
+    render = next(c for c in checks if c.name == "render")
+    return {"render_device": render.detail}

@@ -1,0 +1,1 @@
+"""The SC-VLA policy: ``configuration_scvla`` / ``modeling_scvla`` / ``processor_scvla``, LeRobot-style."""

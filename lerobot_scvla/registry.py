@@ -1,0 +1,9 @@
+"""Registers SC-VLA's configs with LeRobot's draccus choice registries (idempotent)."""
+
+from __future__ import annotations
+
+
+def register_all() -> None:
+    """Imports the config modules, whose decorators register ``scvla`` and ``sapien_articulated``."""
+    from lerobot_scvla.envs import configuration_sapien  # noqa: F401
+    from lerobot_scvla.policy import configuration_scvla  # noqa: F401

@@ -1,0 +1,169 @@
+"""The dataset schema: feature names, shapes and dtypes of SC-VLA's LeRobotDatasets (v3.0).
+
+One frame per sample (1-frame episodes), so every LeRobot policy and sampler works on the data. Images are
+image features (lossless PNG; depth as lossless float32 in metres), not videos. Facts are stored numerically;
+prompts and answers are rendered late by the policy's processor.
+
+A failure sample with several correction prompts is one frame per (failure, candidate k): the frames share
+``failure_id`` and differ in ``candidate_index``; each frame's ``action`` is the verified correction for that
+candidate. A success sample has ``failure_id = -1`` and ``candidate_index = -1``; its attempt is the
+successful pull itself (``attempt.pose == action``).
+
+``task`` (the plain task, e.g. ``"open the drawer"``) is LeRobot's own per-frame task string.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+from typing import Any
+
+from lerobot_scvla.pose import POSE_DIM, POSE_NAMES
+
+# --------------------------------------------------------------------------------------------------- keys
+FRONT = "observation.images.front"
+END_STATE = "observation.images.end_state"
+DEPTH = "observation.images.depth"
+INTRINSICS = "observation.camera.intrinsics"
+EXTRINSICS = "observation.camera.extrinsics"
+ATTEMPT_POSE = "observation.attempt.pose"
+ATTEMPT_SUCCESS = "observation.attempt.success"
+ATTEMPT_CAUSE = "observation.attempt.cause"
+CANDIDATES = "observation.expert.candidates"
+CANDIDATE_SCORES = "observation.expert.scores"
+CANDIDATE_MASK = "observation.expert.mask"
+CANDIDATE_SOURCE = "observation.expert.source"
+ACTION = "action"
+FAILURE_ID = "failure_id"
+CANDIDATE_INDEX = "candidate_index"
+SCENE_INDEX = "scene.index"
+SCENE_CATEGORY = "scene.category"
+SCENE_SPLIT = "scene.split"
+DISPLACEMENT = "attempt.displacement"
+
+RGB_KEYS = (FRONT, END_STATE)
+IMAGE_KEYS = (FRONT, END_STATE, DEPTH)
+
+MAX_CANDIDATES = 8
+"""Expert candidates are padded to this many rows; ``observation.expert.mask`` marks the real ones."""
+
+
+class FailureCause(IntEnum):
+    """Why an attempt failed (``observation.attempt.cause``).
+
+    ``OTHER`` (touched the right part within 30° and still failed) is kept in the data but is not a class the
+    model answers.
+    """
+
+    NONE = 0
+    POSITION = 1
+    ROTATION = 2
+    BOTH = 3
+    OTHER = 4
+
+    @property
+    def word(self) -> str:
+        """The lower-case name used in prompts and logs."""
+        return self.name.lower()
+
+    @classmethod
+    def from_word(cls, word: str) -> FailureCause:
+        """Parses ``none`` / ``position`` / ``rotation`` / ``both`` / ``other``."""
+        try:
+            return cls[word.strip().upper()]
+        except KeyError as exc:
+            raise ValueError(f"Unknown failure cause {word!r}; use one of {[c.word for c in cls]}.") from exc
+
+    @classmethod
+    def from_errors(cls, position_error: bool, rotation_error: bool) -> FailureCause:
+        """The cause of a failed attempt from the two simulator checks."""
+        if position_error and rotation_error:
+            return cls.BOTH
+        if position_error:
+            return cls.POSITION
+        if rotation_error:
+            return cls.ROTATION
+        return cls.OTHER
+
+
+ANSWERED_CAUSES = (FailureCause.POSITION, FailureCause.ROTATION, FailureCause.BOTH)
+"""The causes the model is trained to answer."""
+
+
+class CandidateSource(IntEnum):
+    """Where a sample's expert candidates came from (``observation.expert.source``)."""
+
+    NONE = 0
+    PRIVILEGED_NOISE = 1
+    """Privileged simulator labels plus calibrated noise (the builders' stand-in generator)."""
+    LEARNED = 2
+    """The learned experts (position / rotation / reasoning), relabelled after they exist."""
+
+
+EXCLUDED_FROM_NORMALIZATION = (
+    INTRINSICS,
+    EXTRINSICS,
+    ATTEMPT_POSE,
+    ATTEMPT_SUCCESS,
+    ATTEMPT_CAUSE,
+    CANDIDATES,
+    CANDIDATE_SCORES,
+    CANDIDATE_MASK,
+    CANDIDATE_SOURCE,
+)
+"""Geometry and labels: never normalized by LeRobot's normalizer (constants would be zeroed by MEAN_STD).
+
+Poses among them (the attempt pose, candidates) are binned by the policy's processor with the *action*
+statistics, so a bin means the same in a prompt and in an answer.
+"""
+
+
+def _image(height: int, width: int, channels: int) -> dict[str, Any]:
+    return {"dtype": "image", "shape": (height, width, channels), "names": ["height", "width", "channels"]}
+
+
+def _vector(dim: int, names: list[str] | None = None, dtype: str = "float32") -> dict[str, Any]:
+    return {"dtype": dtype, "shape": (dim,), "names": names}
+
+
+def dataset_features(image_size: int, max_candidates: int = MAX_CANDIDATES) -> dict[str, dict[str, Any]]:
+    """The ``features`` argument of ``LeRobotDataset.create`` for an SC-VLA dataset.
+
+    Args:
+        image_size: height and width of the square camera images.
+        max_candidates: rows of the padded expert-candidate arrays.
+    """
+    if image_size < 16:
+        raise ValueError(f"image_size must be at least 16 pixels, got {image_size}.")
+    depth = _image(image_size, image_size, 1)
+    depth["info"] = {"is_depth_map": True, "depth_unit": "m"}
+    return {
+        FRONT: _image(image_size, image_size, 3),
+        END_STATE: _image(image_size, image_size, 3),
+        DEPTH: depth,
+        INTRINSICS: {"dtype": "float32", "shape": (3, 3), "names": None},
+        EXTRINSICS: {"dtype": "float32", "shape": (3, 4), "names": None},
+        ATTEMPT_POSE: _vector(POSE_DIM, list(POSE_NAMES)),
+        ATTEMPT_SUCCESS: _vector(1, ["success"], "int64"),
+        ATTEMPT_CAUSE: _vector(1, ["cause"], "int64"),
+        CANDIDATES: {"dtype": "float32", "shape": (max_candidates, POSE_DIM), "names": None},
+        CANDIDATE_SCORES: _vector(max_candidates),
+        CANDIDATE_MASK: _vector(max_candidates, None, "int64"),
+        CANDIDATE_SOURCE: _vector(1, ["source"], "int64"),
+        ACTION: _vector(POSE_DIM, list(POSE_NAMES)),
+        FAILURE_ID: _vector(1, None, "int64"),
+        CANDIDATE_INDEX: _vector(1, None, "int64"),
+        SCENE_INDEX: _vector(1, None, "int64"),
+        SCENE_CATEGORY: _vector(1, None, "int64"),
+        SCENE_SPLIT: _vector(1, None, "int64"),
+        DISPLACEMENT: _vector(1),
+    }
+
+
+def check_features(features: dict[str, Any], required: tuple[str, ...] = (FRONT, ACTION)) -> None:
+    """Raises ``KeyError`` naming each missing feature and what provides it."""
+    missing = [k for k in required if k not in features]
+    if missing:
+        raise KeyError(
+            f"The dataset lacks feature(s) {missing}. SC-VLA datasets are built with scvla-build-dataset; "
+            f"for another dataset, map its keys with --rename_map (e.g. its RGB camera onto {FRONT!r})."
+        )
