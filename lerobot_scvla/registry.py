@@ -4,6 +4,7 @@ from __future__ import annotations
 
 
 def register_all() -> None:
-    """Imports the config modules, whose decorators register ``scvla`` and ``sapien_articulated``."""
+    """Imports the config modules, whose decorators register SC-VLA's policy, baselines and env."""
+    from lerobot_scvla.baselines import configuration_constant_pose, configuration_replay_pose  # noqa: F401
     from lerobot_scvla.envs import configuration_sapien  # noqa: F401
     from lerobot_scvla.policy import configuration_scvla  # noqa: F401

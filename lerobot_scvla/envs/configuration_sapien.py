@@ -7,6 +7,7 @@ from typing import Any
 
 from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
+from lerobot.processor import PolicyProcessorPipeline
 
 from lerobot_scvla import schema
 from lerobot_scvla.envs import keys
@@ -91,7 +92,13 @@ class SapienArticulatedEnvConfig(SceneFlags, EnvConfig):
         }
 
     def create_envs(self, n_envs: int, use_async_envs: bool = False) -> dict[str, dict[int, Any]]:
-        """Builds ``{suite: {task_id: VectorEnv}}`` with honest scoring."""
-        raise NotImplementedError(
-            "The SAPIEN articulated env is not wired in yet (issue 3: SAPIEN world and the lerobot-eval env)."
-        )
+        """``{category: {0: VectorEnv}}`` with honest scoring; see :mod:`lerobot_scvla.envs.factory`."""
+        from lerobot_scvla.envs.factory import create_sapien_envs
+
+        return create_sapien_envs(self, n_envs, use_async_envs)
+
+    def get_env_processors(self) -> tuple[PolicyProcessorPipeline, PolicyProcessorPipeline]:
+        """Maps lerobot-eval's depth key onto the dataset's (:class:`SapienObservationStep`)."""
+        from lerobot_scvla.envs.processor import SapienObservationStep
+
+        return PolicyProcessorPipeline(steps=[SapienObservationStep()]), PolicyProcessorPipeline(steps=[])

@@ -1,0 +1,6 @@
+"""Baseline policies that ``lerobot-train`` / ``lerobot-eval`` run beside SC-VLA.
+
+* ``scvla_constant``: one learned pose for every scene (the constant-pose baseline).
+* ``scvla_replay``: replays poses from a file per (scene, attempt); scenes of known outcome for scoring tests,
+  and any externally computed poses (an oracle, an ablation) through ``lerobot-eval``.
+"""

@@ -1,0 +1,58 @@
+"""``--policy.type=scvla_replay``: replays poses from a file, per (scene index, attempt)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lerobot.configs import NormalizationMode, PreTrainedConfig
+from lerobot.optim import AdamConfig
+
+
+@PreTrainedConfig.register_subclass("scvla_replay")
+@dataclass
+class ReplayPoseConfig(PreTrainedConfig):
+    """Sends, for scene ``i`` and attempt ``k``, the ``k``-th pose listed for ``i`` in ``poses_file``.
+
+    The file is JSON: ``{"<scene index>": [[9 floats], ...], ...}`` with camera-frame poses (unnormalized).
+    An all-zero up direction is the stop action. When a scene's list is exhausted, the stop action is sent.
+    Scene indices are per category: evaluate one category per file (``--env.task=<category>``).
+
+    Attributes:
+        poses_file: the JSON file of poses.
+    """
+
+    poses_file: str = ""
+    n_obs_steps: int = 1
+    normalization_mapping: dict[str, NormalizationMode] = field(
+        default_factory=lambda: {
+            "VISUAL": NormalizationMode.IDENTITY,
+            "STATE": NormalizationMode.IDENTITY,
+            "ACTION": NormalizationMode.IDENTITY,
+        }
+    )
+
+    def validate_features(self) -> None:
+        """Needs the env's scene and attempt indices."""
+
+    def get_optimizer_preset(self) -> AdamConfig:
+        """Nothing to train; present for LeRobot's interface."""
+        return AdamConfig(lr=0.0)
+
+    def get_scheduler_preset(self) -> None:
+        """No schedule."""
+        return None
+
+    @property
+    def observation_delta_indices(self) -> None:
+        """One frame."""
+        return None
+
+    @property
+    def action_delta_indices(self) -> None:
+        """One pose."""
+        return None
+
+    @property
+    def reward_delta_indices(self) -> None:
+        """No rewards."""
+        return None

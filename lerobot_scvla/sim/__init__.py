@@ -1,0 +1,52 @@
+"""SAPIEN 3 simulation of the benchmark: procedural articulated objects, ground-truth labels, an oracle.
+
+* :mod:`lerobot_scvla.sim.objects`: parametric generators of the first six categories.
+* :mod:`lerobot_scvla.sim.spec`: a scene as pure data, drawn from a :class:`~lerobot_scvla.scenes.SceneKey`.
+* :mod:`lerobot_scvla.sim.labels`: position / rotation error, failure cause, privileged helpers (no SAPIEN).
+* :mod:`lerobot_scvla.sim.oracle`: scripted poses from the ground truth.
+* :mod:`lerobot_scvla.sim.world`: :class:`SapienWorld`, one SAPIEN Scene per process (imports SAPIEN lazily).
+"""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+from lerobot_scvla.sim.objects import PROCEDURAL_CATEGORIES, make_object, shape_ids
+from lerobot_scvla.sim.spec import (
+    DEFAULT_SUCTION,
+    CameraSpec,
+    Lighting,
+    SceneSpec,
+    SuctionConfig,
+    make_scene_spec,
+)
+
+if TYPE_CHECKING:
+    from lerobot_scvla.sim.world import AttemptResult, Observation, SapienWorld, get_world
+
+_LAZY = {"SapienWorld", "AttemptResult", "Observation", "get_world"}
+
+
+def __getattr__(name: str) -> Any:
+    if name in _LAZY:
+        from lerobot_scvla.sim import world
+
+        return getattr(world, name)
+    raise AttributeError(f"module 'lerobot_scvla.sim' has no attribute {name!r}")
+
+
+__all__ = [
+    "DEFAULT_SUCTION",
+    "PROCEDURAL_CATEGORIES",
+    "AttemptResult",
+    "CameraSpec",
+    "Lighting",
+    "Observation",
+    "SapienWorld",
+    "SceneSpec",
+    "SuctionConfig",
+    "get_world",
+    "make_object",
+    "make_scene_spec",
+    "shape_ids",
+]

@@ -1,0 +1,250 @@
+"""A scene as pure data: object, target part, joint start, object yaw, camera and lighting (no SAPIEN).
+
+:func:`make_scene_spec` draws a :class:`SceneSpec` from a :class:`~lerobot_scvla.scenes.SceneKey` alone, per
+the benchmark protocol (paper, Appendix "Sapien Dataset variation"):
+
+* ``key.object_rng()``: the shape (from the split's shape ids), the target part, and the target joint's start,
+  uniform between closed (``q = 0``) and half-open (``q = limit / 2``); every other part starts closed.
+  ``test_b`` shares ``test``'s draw.
+* ``key.view_rng()``: the object's yaw about the world z axis, the camera (4.5–5.5 object radii from the
+  object centre, azimuth in [-45°, 45°] about the object's front, elevation in [30°, 60°], looking at the
+  centre) and the lighting.
+
+The world builds exactly this; the labels and the oracle read it, so they need no simulator.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lerobot_scvla.scenes import SceneKey
+from lerobot_scvla.sim.objects import OBJECT_RADIUS, ObjectDescription, Part, get_generator
+from lerobot_scvla.sim.objects.base import Colour, Vec3
+
+FOVY_DEG = 35.0
+"""The camera's vertical field of view."""
+NEAR, FAR = 0.1, 100.0
+CAMERA_DISTANCE = (4.5, 5.5)
+"""Camera distance from the object centre, in object radii (:data:`OBJECT_RADIUS`)."""
+AZIMUTH_DEG = (-45.0, 45.0)
+ELEVATION_DEG = (30.0, 60.0)
+START_FRACTION = (0.0, 0.5)
+"""The target joint starts at ``fraction * limit``, fraction uniform in this range (closed .. half-open)."""
+
+
+@dataclass(frozen=True)
+class SuctionConfig:
+    """The floating suction gripper's approach and pull, shared by the world (physics) and the labels.
+
+    Attributes:
+        approach_backoff: the gripper starts this far behind the contact point, along ``-up``.
+        approach_overshoot: it moves at most this far past the contact point looking for a first contact.
+        seal_angle_deg: the cup seals only if its z-axis is within this angle of the touched face's inward
+            normal; otherwise nothing is attached.
+        pull_speed: the gripper's commanded speed backwards along its z-axis (units/s).
+        pull_time: how long it pulls (s).
+        force_limit: the most force the gripper's controller applies (a compliant, force-limited arm).
+        timestep: the physics step (s).
+        damping_per_lever: a revolute joint's damping is this times its part's ``min_lever``, so a pull closer
+            than about ``min_lever / 1.7`` to the hinge turns the part by less than 0.1 rad.
+        prismatic_damping: a prismatic joint's damping.
+        success_threshold: the target joint must open by more than this (m or rad).
+    """
+
+    approach_backoff: float = 0.3
+    approach_overshoot: float = 0.1
+    seal_angle_deg: float = 30.0
+    pull_speed: float = 1.0
+    pull_time: float = 0.5
+    force_limit: float = 30.0
+    timestep: float = 1.0 / 250.0
+    damping_per_lever: float = 600.0
+    prismatic_damping: float = 5.0
+    success_threshold: float = 0.1
+
+
+DEFAULT_SUCTION = SuctionConfig()
+
+
+@dataclass(frozen=True, eq=False)
+class CameraSpec:
+    """A pinhole camera in the OpenCV convention (x right, y down, z forward).
+
+    Attributes:
+        width: image width in pixels.
+        height: image height in pixels.
+        fovy_deg: vertical field of view.
+        position: the camera centre in the world frame.
+        intrinsics: ``(3, 3)`` pinhole matrix (``cx = width / 2``, ``cy = height / 2``, as SAPIEN's).
+        extrinsics: ``(3, 4)`` world→camera ``[R | t]``.
+    """
+
+    width: int
+    height: int
+    fovy_deg: float
+    position: NDArray[np.float64]
+    intrinsics: NDArray[np.float64]
+    extrinsics: NDArray[np.float64]
+
+    @property
+    def rotation(self) -> NDArray[np.float64]:
+        """``R`` of the extrinsics: rows are the camera's x, y, z axes in the world frame."""
+        return self.extrinsics[:, :3]
+
+    def pixel_rays(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """World-frame unit rays through every pixel centre, ``(H, W, 3)``, and their origin ``(3,)``."""
+        v, u = np.mgrid[0 : self.height, 0 : self.width].astype(np.float64) + 0.5
+        pix = np.stack([u, v, np.ones_like(u)], axis=-1)
+        d_cam = pix @ np.linalg.inv(self.intrinsics).T
+        d_world = d_cam @ self.rotation  # R^T d for each row vector
+        return d_world / np.linalg.norm(d_world, axis=-1, keepdims=True), self.position
+
+    def with_size(self, width: int, height: int) -> CameraSpec:
+        """The same camera pose and field of view at another resolution."""
+        return look_at_camera(self.position, np.zeros(3), width, height, self.fovy_deg)
+
+
+def look_at_camera(
+    position: NDArray[np.float64],
+    target: NDArray[np.float64],
+    width: int,
+    height: int,
+    fovy_deg: float = FOVY_DEG,
+) -> CameraSpec:
+    """A camera at ``position`` looking at ``target`` with the world z axis up."""
+    forward = target - position
+    forward = forward / np.linalg.norm(forward)
+    right = np.cross(forward, [0.0, 0.0, 1.0])
+    right = right / np.linalg.norm(right)
+    down = np.cross(forward, right)
+    rot = np.stack([right, down, forward])  # rows: camera axes in world
+    ext = np.concatenate([rot, (-rot @ position)[:, None]], axis=1)
+    fy = (height / 2.0) / np.tan(np.radians(fovy_deg) / 2.0)
+    k = np.array([[fy, 0.0, width / 2.0], [0.0, fy, height / 2.0], [0.0, 0.0, 1.0]])
+    return CameraSpec(width, height, fovy_deg, np.asarray(position, dtype=np.float64), k, ext)
+
+
+@dataclass(frozen=True)
+class Lighting:
+    """Ambient light plus directional lights (world frame).
+
+    Attributes:
+        ambient: ambient RGB.
+        directions: unit directions the lights shine along (pointing down into the scene).
+        colours: their RGB intensities.
+    """
+
+    ambient: Colour
+    directions: tuple[Vec3, ...]
+    colours: tuple[Colour, ...]
+
+
+@dataclass(frozen=True, eq=False)
+class SceneSpec:
+    """Everything that defines one scene.
+
+    Attributes:
+        key: the scene's identity.
+        obj: the normalized object (object frame = closed state, centred at the origin).
+        target: the index of the target part in ``obj.parts``.
+        qpos: every part's initial joint value (the target's between closed and half-open, others closed).
+        start_fraction: the target's start as a fraction of its range.
+        yaw: the object's rotation about the world z axis (radians); the object frame's origin is the world's.
+        camera: the camera.
+        lighting: the lights.
+        suction: the gripper's parameters (the labels use the same approach geometry as the world).
+    """
+
+    key: SceneKey
+    obj: ObjectDescription
+    target: int
+    qpos: tuple[float, ...]
+    start_fraction: float
+    yaw: float
+    camera: CameraSpec
+    lighting: Lighting
+    suction: SuctionConfig = field(default=DEFAULT_SUCTION)
+
+    @property
+    def target_part(self) -> Part:
+        """The part to open."""
+        return self.obj.parts[self.target]
+
+    @property
+    def task(self) -> str:
+        """The plain task, e.g. ``open the drawer``."""
+        return self.target_part.task
+
+    @property
+    def object_rotation(self) -> NDArray[np.float64]:
+        """World-from-object rotation (the yaw)."""
+        c, s = np.cos(self.yaw), np.sin(self.yaw)
+        return np.array([[c, -s, 0.0], [s, c, 0.0], [0.0, 0.0, 1.0]])
+
+    def part_pose_world(
+        self, index: int, q: float | None = None
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """World-from-part ``(R, t)`` of part ``index`` at joint value ``q`` (default: its initial value)."""
+        q = self.qpos[index] if q is None else q
+        r_p, t_p = self.obj.parts[index].transform(q)
+        r_o = self.object_rotation
+        return r_o @ r_p, r_o @ t_p
+
+    def target_normal_world(self) -> NDArray[np.float64]:
+        """The target's movable face's outward normal at the initial state, world frame."""
+        rot, _ = self.part_pose_world(self.target)
+        return rot @ np.asarray(self.target_part.normal)
+
+    def target_normal_camera(self) -> NDArray[np.float64]:
+        """The same normal in the camera's OpenCV frame."""
+        return self.camera.rotation @ self.target_normal_world()
+
+
+def _lighting(rng: np.random.Generator) -> Lighting:
+    ambient = float(rng.uniform(0.15, 0.45))
+    tint = rng.uniform(0.9, 1.1, size=3)
+    n = int(rng.integers(1, 3))
+    dirs, cols = [], []
+    for k in range(n):
+        az = rng.uniform(-np.pi, np.pi)
+        el = rng.uniform(np.radians(25), np.radians(85))
+        dirs.append(
+            tuple(float(x) for x in -np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)]))
+        )
+        strength = rng.uniform(0.5, 1.2) if k == 0 else rng.uniform(0.2, 0.5)
+        cols.append(tuple(float(x) for x in np.clip(strength * rng.uniform(0.85, 1.15, size=3), 0.0, 2.0)))
+    return Lighting(tuple(float(x) for x in np.clip(ambient * tint, 0, 1)), tuple(dirs), tuple(cols))
+
+
+def make_scene_spec(
+    key: SceneKey, image_size: int | tuple[int, int] = 224, suction: SuctionConfig | None = None
+) -> SceneSpec:
+    """The scene ``key`` names (a pure function of the key; ``image_size`` only sets the intrinsics).
+
+    Args:
+        key: ``(category, split, seed, index)``; the category must have a procedural generator.
+        image_size: square size, or ``(width, height)``.
+        suction: the gripper's parameters (default :data:`DEFAULT_SUCTION`).
+    """
+    width, height = (image_size, image_size) if isinstance(image_size, int) else image_size
+    gen = get_generator(key.category)
+    orng = key.object_rng()
+    ids = gen.shape_ids(key.shape_split)
+    shape_id = int(ids[int(orng.integers(len(ids)))])
+    obj = gen.make(shape_id)
+    target = int(orng.integers(len(obj.parts)))
+    frac = float(orng.uniform(*START_FRACTION))
+    qpos = tuple(frac * p.joint.limit if i == target else 0.0 for i, p in enumerate(obj.parts))
+
+    vrng = key.view_rng()
+    yaw = float(vrng.uniform(-np.pi, np.pi))
+    dist = float(vrng.uniform(*CAMERA_DISTANCE)) * OBJECT_RADIUS
+    az = np.radians(vrng.uniform(*AZIMUTH_DEG)) + yaw  # about the object's front (+x in the object frame)
+    el = np.radians(vrng.uniform(*ELEVATION_DEG))
+    pos = dist * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
+    camera = look_at_camera(pos, np.zeros(3), width, height)
+    lighting = _lighting(vrng)
+    return SceneSpec(key, obj, target, qpos, frac, yaw, camera, lighting, suction or DEFAULT_SUCTION)
