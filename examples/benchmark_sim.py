@@ -30,7 +30,7 @@ import numpy as np
 
 from lerobot_scvla.scenes import SceneKey
 from lerobot_scvla.sim.objects import PROCEDURAL_CATEGORIES
-from lerobot_scvla.sim.oracle import oracle_pose
+from lerobot_scvla.sim.oracle import oracle_pose, oracle_success
 
 
 def _sapien_render(world) -> None:
@@ -82,20 +82,6 @@ def measure_costs(
     if render:
         out["render"] = float(np.mean(render_s))
         out["attempt_rendered"] = float(np.mean(attempt_r_s))
-    return out
-
-
-def oracle_success(
-    world, categories: list[str], scenes: int, split: str, seed: int
-) -> dict[str, tuple[int, float]]:
-    """Per category: (scenes, success rate) of the scripted oracle."""
-    out = {}
-    for category in categories:
-        wins = 0
-        for i in range(scenes):
-            spec = world.load(SceneKey(category, split, seed, i))
-            wins += world.execute(oracle_pose(spec)).success
-        out[category] = (scenes, wins / scenes)
     return out
 
 

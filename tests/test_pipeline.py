@@ -11,7 +11,7 @@ from tests.conftest import venv_command
 
 def test_stages_are_registered_in_order():
     names = [s.name for s in registered_stages()]
-    assert names[:2] == ["doctor", "render"]
+    assert names[:3] == ["doctor", "render", "oracle"]
 
 
 def test_unknown_stage_is_an_error(tmp_path):
@@ -20,18 +20,22 @@ def test_unknown_stage_is_an_error(tmp_path):
 
 
 @pytest.mark.slow
-def test_demo_runs_doctor_and_render(tmp_path, render_device):
-    out = subprocess.run(
-        [venv_command("scvla-demo"), f"--output_dir={tmp_path}", "--render.image_size=96"],
-        capture_output=True,
-        text=True,
-        timeout=600,
-    )
+def test_demo_runs_its_stages(tmp_path, render_device):
+    from lerobot_scvla.sim.objects import PROCEDURAL_CATEGORIES
+
+    cmd = [
+        venv_command("scvla-demo"),
+        f"--output_dir={tmp_path}",
+        "--render.image_size=64",
+        "--oracle.scenes=3",
+    ]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
     assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-3000:]
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert set(summary) >= {"doctor", "render"}
-    png = tmp_path / "render" / "scene.png"
+    assert set(summary) >= {"doctor", "render", "oracle"}
     from PIL import Image
 
-    assert Image.open(png).size == (192, 96)
-    assert summary["render"]["rgb_std"] > 5
+    n = len(PROCEDURAL_CATEGORIES)
+    assert Image.open(tmp_path / "render" / "scenes.png").size == (64 * n, 14 + 128)
+    assert summary["render"]["min_rgb_std"] > 5
+    assert summary["oracle"]["min_success"] >= 0.9

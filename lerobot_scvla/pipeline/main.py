@@ -12,6 +12,7 @@ import draccus
 
 from lerobot_scvla.pipeline.stage import RunContext, registered_stages, run_stages
 from lerobot_scvla.pipeline.stages.doctor import DoctorStageConfig
+from lerobot_scvla.pipeline.stages.oracle import OracleStageConfig
 from lerobot_scvla.pipeline.stages.render import RenderStageConfig
 
 
@@ -28,6 +29,7 @@ class DemoConfig:
     stages: list[str] = field(default_factory=lambda: [s.name for s in registered_stages()])
     doctor: DoctorStageConfig = field(default_factory=DoctorStageConfig)
     render: RenderStageConfig = field(default_factory=RenderStageConfig)
+    oracle: OracleStageConfig = field(default_factory=OracleStageConfig)
 
 
 @draccus.wrap()

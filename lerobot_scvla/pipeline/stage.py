@@ -1,7 +1,8 @@
 """The stage interface and registry of the main job.
 
-A stage is a function ``run(cfg, ctx) -> dict`` registered with :func:`stage` under a name, in the order the
-main job runs them. Later work adds a stage module (and its config field on
+A stage is a function ``run(cfg, ctx) -> dict`` registered with :func:`stage` under a name and an order
+number (the main job runs stages by increasing order: 10 doctor, 20 render, 30 oracle, 40 build, 50 train,
+60 evaluate, 70 visualize). Later work adds a stage module (and its config field on
 :class:`~lerobot_scvla.pipeline.main.DemoConfig`) instead of editing a long script. Stages pass results on
 through :class:`RunContext` (paths of what they made, figures they measured).
 """
@@ -48,6 +49,7 @@ class Stage:
     """A registered stage: its name, the name of its config field, and its function."""
 
     name: str
+    order: int
     config_field: str
     fn: StageFn
     doc: str
@@ -56,13 +58,14 @@ class Stage:
 _REGISTRY: dict[str, Stage] = {}
 
 
-def stage(name: str, config_field: str | None = None) -> Callable[[StageFn], StageFn]:
-    """Registers a stage function under ``name``; stages run in registration order."""
+def stage(name: str, order: int, config_field: str | None = None) -> Callable[[StageFn], StageFn]:
+    """Registers a stage function under ``name``; stages run by increasing ``order``."""
 
     def deco(fn: StageFn) -> StageFn:
         if name in _REGISTRY:
             raise ValueError(f"Stage {name!r} is registered twice.")
-        _REGISTRY[name] = Stage(name, config_field or name, fn, (fn.__doc__ or "").strip().splitlines()[0])
+        doc = (fn.__doc__ or "").strip().splitlines()[0]
+        _REGISTRY[name] = Stage(name, order, config_field or name, fn, doc)
         return fn
 
     return deco
@@ -72,7 +75,7 @@ def registered_stages() -> list[Stage]:
     """All stages, in run order."""
     from lerobot_scvla.pipeline import stages  # noqa: F401  (imports register the stages)
 
-    return list(_REGISTRY.values())
+    return sorted(_REGISTRY.values(), key=lambda s: s.order)
 
 
 def run_stages(cfg: Any, names: list[str], ctx: RunContext, log: Callable[[str], None] = print) -> RunContext:

@@ -7,11 +7,17 @@ frame.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 from numpy.typing import NDArray
 
+from lerobot_scvla.scenes import SceneKey
 from lerobot_scvla.sim.labels import sample_contacts_camera
 from lerobot_scvla.sim.spec import SceneSpec
+
+if TYPE_CHECKING:
+    from lerobot_scvla.sim.world import SapienWorld
 
 
 def random_forward(up: NDArray[np.float64], rng: np.random.Generator) -> NDArray[np.float64]:
@@ -44,3 +50,17 @@ def oracle_pose(
     """One oracle pose (9 floats, camera frame); ``rng`` defaults to ``spec.key.action_rng("oracle")``."""
     rng = spec.key.action_rng("oracle") if rng is None else rng
     return oracle_poses(spec, rng, 1, inset, visible_only)[0]
+
+
+def oracle_success(
+    world: SapienWorld, categories: list[str], scenes: int, split: str = "test", seed: int = 0
+) -> dict[str, tuple[int, float]]:
+    """Per category: ``(scenes, success rate)`` of the scripted oracle on scenes ``0 .. scenes-1``."""
+    out = {}
+    for category in categories:
+        wins = 0
+        for i in range(scenes):
+            spec = world.load(SceneKey(category, split, seed, i))
+            wins += world.execute(oracle_pose(spec)).success
+        out[category] = (scenes, wins / scenes)
+    return out

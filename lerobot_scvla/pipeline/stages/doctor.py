@@ -20,7 +20,7 @@ class DoctorStageConfig:
     render_timeout: float = 180.0
 
 
-@stage("doctor")
+@stage("doctor", order=10)
 def run(cfg: DoctorStageConfig, ctx: RunContext) -> dict[str, Any]:
     """Check Python, LeRobot, torch, SAPIEN, the plugin and the render device."""
     checks = run_checks(render=True, render_timeout=cfg.render_timeout)

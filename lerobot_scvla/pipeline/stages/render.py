@@ -1,4 +1,4 @@
-"""Stage ``render``: one RGB-D picture of a SAPIEN scene, saved as a PNG (RGB beside depth)."""
+"""Stage ``render``: one scene of every procedural category, RGB above depth, as a contact-sheet PNG."""
 
 from __future__ import annotations
 
@@ -15,27 +15,40 @@ class RenderStageConfig:
     """Flags of the render stage.
 
     Attributes:
-        image_size: square size of the rendered picture.
-        seed: picks the camera pose.
+        image_size: square size of each rendered view.
+        split: the split the scenes come from.
+        scene_index: the scene index rendered for each category.
+        seed: the scene flags' salt.
     """
 
-    image_size: int = 224
+    image_size: int = 160
+    split: str = "test"
+    scene_index: int = 0
     seed: int = 0
 
 
-@stage("render")
+@stage("render", order=20)
 def run(cfg: RenderStageConfig, ctx: RunContext) -> dict[str, Any]:
-    """Render one SAPIEN scene to a PNG."""
+    """Render a scene of each category with SAPIEN on this machine's Vulkan device."""
     from PIL import Image
 
-    from lerobot_scvla.render.snapshot import render_demo_scene, rgbd_to_png_array
+    from lerobot_scvla.render.contact_sheet import contact_sheet
+    from lerobot_scvla.scenes import SceneKey
+    from lerobot_scvla.sim.objects import PROCEDURAL_CATEGORIES
+    from lerobot_scvla.sim.world import get_world
 
-    view = render_demo_scene(cfg.image_size, cfg.seed)
-    path = ctx.stage_dir("render") / "scene.png"
-    Image.fromarray(rgbd_to_png_array(view)).save(path)
-    hit = view.depth[..., 0] > 0
+    world = get_world(render=True, image_size=cfg.image_size)
+    rgbs, depths, captions = [], [], []
+    for category in PROCEDURAL_CATEGORIES:
+        spec = world.load(SceneKey(category, cfg.split, cfg.seed, cfg.scene_index))
+        view = world.render()
+        rgbs.append(view.rgb)
+        depths.append(view.depth)
+        captions.append(f"{category}: {spec.task}")
+    path = ctx.stage_dir("render") / "scenes.png"
+    Image.fromarray(contact_sheet(rgbs, depths, captions)).save(path)
     return {
         "png": str(path),
-        "rgb_std": round(float(np.std(view.rgb)), 2),
-        "depth_range_m": [round(float(view.depth[hit].min()), 3), round(float(view.depth[hit].max()), 3)],
+        "categories": len(rgbs),
+        "min_rgb_std": round(min(float(np.std(r)) for r in rgbs), 2),
     }
