@@ -36,6 +36,7 @@ def test_demo_runs_its_stages(tmp_path, render_device):
     from PIL import Image
 
     n = len(PROCEDURAL_CATEGORIES)
-    assert Image.open(tmp_path / "render" / "scenes.png").size == (64 * n, 14 + 128)
+    cols, rows = min(n, 6), -(-n // 6)
+    assert Image.open(tmp_path / "render" / "scenes.png").size == (64 * cols, rows * (14 + 128))
     assert summary["render"]["min_rgb_std"] > 5
     assert summary["oracle"]["min_success"] >= 0.9

@@ -36,34 +36,41 @@ def make_env_fn(cfg: SapienArticulatedEnvConfig, category: str) -> Callable[[], 
 def available_categories(cfg: SapienArticulatedEnvConfig) -> list[str]:
     """The categories of the task flag that can be built with the chosen assets.
 
-    A group (``seen`` / ``unseen`` / ``all``) keeps the categories that have a procedural generator and logs
-    the others; a category named explicitly without one is an error.
+    A group (``seen`` / ``unseen`` / ``all``) keeps the categories that have a procedural generator (or, with
+    ``--env.assets=<folder>``, PartNet-Mobility objects in that folder) and logs the others; a category named
+    explicitly without one is an error.
 
     Raises:
-        ValueError: if nothing can be built, or an explicitly named category has no generator.
+        ValueError: if nothing can be built, or an explicitly named category has no generator / no objects.
     """
     from lerobot_scvla.categories import CATEGORY_GROUPS
-    from lerobot_scvla.sim.objects import PROCEDURAL_CATEGORIES
+    from lerobot_scvla.scenes import PROCEDURAL
+    from lerobot_scvla.sim.partnet import categories_with_assets
 
+    available = categories_with_assets(cfg.assets)
+    procedural = cfg.assets == PROCEDURAL
+    what = "a procedural generator" if procedural else f"PartNet-Mobility objects in {cfg.assets}"
     wanted = cfg.categories
-    have = [c for c in wanted if c in PROCEDURAL_CATEGORIES]
-    missing = [c for c in wanted if c not in PROCEDURAL_CATEGORIES]
+    have = [c for c in wanted if c in available]
+    missing = [c for c in wanted if c not in available]
     if missing and cfg.task not in CATEGORY_GROUPS:
+        if procedural:
+            raise ValueError(f"No procedural generator for {missing} yet; available: {', '.join(available)}.")
         raise ValueError(
-            f"No procedural generator for {missing} yet; available: {', '.join(PROCEDURAL_CATEGORIES)}."
+            f"No PartNet-Mobility objects of {missing} in {cfg.assets}; it has: {', '.join(available)}."
         )
     if missing:
         logging.warning(
-            "--env.task=%s: evaluating the %d categories with procedural generators (%s); %d more (%s) have "
-            "none yet.",
+            "--env.task=%s: evaluating the %d categories with %s (%s); %d more (%s) have none.",
             cfg.task,
             len(have),
+            what,
             ", ".join(have),
             len(missing),
             ", ".join(missing),
         )
     if not have:
-        raise ValueError(f"--env.task={cfg.task}: none of {wanted} has a procedural generator yet.")
+        raise ValueError(f"--env.task={cfg.task}: none of {wanted} has {what}.")
     return have
 
 

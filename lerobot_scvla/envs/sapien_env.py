@@ -17,6 +17,7 @@ sure its own scene is the one loaded, so a synchronous vector env of several sce
 from __future__ import annotations
 
 import time
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -38,7 +39,7 @@ class SapienArticulatedEnv(gym.Env):
     Args:
         category: PartNet category of the scenes.
         split: ``train`` | ``test`` | ``test_b``.
-        assets: ``procedural`` (PartNet-Mobility folders are not supported yet).
+        assets: ``procedural`` or a folder of PartNet-Mobility objects (:mod:`lerobot_scvla.sim.partnet`).
         seed: salts the scenes.
         max_attempts: attempts per episode.
         image_size: square image size.
@@ -61,11 +62,7 @@ class SapienArticulatedEnv(gym.Env):
     ) -> None:
         super().__init__()
         self.category = check_category(category)
-        if assets != PROCEDURAL:
-            raise NotImplementedError(
-                f"assets={assets!r}: only procedural objects are available so far; PartNet-Mobility folders "
-                "come with the assets work (issue 4)."
-            )
+        self.assets = assets if assets == PROCEDURAL else str(Path(assets).expanduser())
         self.split, self.scene_seed = split, seed
         self.max_attempts, self.image_size = max_attempts, image_size
         self.oracle_labels, self.rollout_log = oracle_labels, rollout_log
@@ -142,7 +139,7 @@ class SapienArticulatedEnv(gym.Env):
         from lerobot_scvla.sim.world import get_world
 
         world = get_world(render=True, image_size=self.image_size)
-        self._spec = world.load(self.scene_key)
+        self._spec = world.load(self.scene_key, assets=self.assets)
         self._initial = world.render()
         self._end_rgb = self._initial.rgb
         self._attempt = 0

@@ -19,18 +19,30 @@ def depth_to_grey(depth: NDArray[np.float32]) -> NDArray[np.uint8]:
     return np.repeat((grey * 255).astype(np.uint8)[..., None], 3, axis=-1)
 
 
+CAPTION_HEIGHT = 14
+
+
 def contact_sheet(
-    rgbs: Sequence[NDArray[np.uint8]], depths: Sequence[NDArray[np.float32]], captions: Sequence[str]
+    rgbs: Sequence[NDArray[np.uint8]],
+    depths: Sequence[NDArray[np.float32]],
+    captions: Sequence[str],
+    columns: int = 6,
 ) -> NDArray[np.uint8]:
-    """One column per view: caption, RGB, depth. All views must share one size."""
+    """A grid of cells, ``columns`` per row; each cell is a caption, the RGB view and the depth below it.
+
+    All views must share one size.
+    """
     from PIL import Image, ImageDraw
 
     h, w = rgbs[0].shape[:2]
-    bar = 14
-    sheet = Image.new("RGB", (w * len(rgbs), bar + 2 * h), "white")
+    cols = max(1, min(columns, len(rgbs)))
+    rows = -(-len(rgbs) // cols)
+    cell_h = CAPTION_HEIGHT + 2 * h
+    sheet = Image.new("RGB", (w * cols, cell_h * rows), "white")
     draw = ImageDraw.Draw(sheet)
     for i, (rgb, depth, caption) in enumerate(zip(rgbs, depths, captions, strict=True)):
-        sheet.paste(Image.fromarray(rgb), (i * w, bar))
-        sheet.paste(Image.fromarray(depth_to_grey(depth)), (i * w, bar + h))
-        draw.text((i * w + 2, 1), caption[: max(4, w // 6)], fill="black")
+        x, y = (i % cols) * w, (i // cols) * cell_h
+        sheet.paste(Image.fromarray(rgb), (x, y + CAPTION_HEIGHT))
+        sheet.paste(Image.fromarray(depth_to_grey(depth)), (x, y + CAPTION_HEIGHT + h))
+        draw.text((x + 2, y + 1), caption[: max(4, w // 6)], fill="black")
     return np.asarray(sheet)

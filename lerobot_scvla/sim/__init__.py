@@ -1,6 +1,7 @@
 """SAPIEN 3 simulation of the benchmark: procedural articulated objects, ground-truth labels, an oracle.
 
-* :mod:`lerobot_scvla.sim.objects`: parametric generators of the first six categories.
+* :mod:`lerobot_scvla.sim.objects`: parametric generators of all 30 categories (one module each).
+* :mod:`lerobot_scvla.sim.partnet`: PartNet-Mobility objects from a local folder, as the same descriptions.
 * :mod:`lerobot_scvla.sim.spec`: a scene as pure data, drawn from a :class:`~lerobot_scvla.scenes.SceneKey`.
 * :mod:`lerobot_scvla.sim.labels`: position / rotation error, failure cause, privileged helpers (no SAPIEN).
 * :mod:`lerobot_scvla.sim.oracle`: scripted poses from the ground truth.

@@ -7,12 +7,13 @@ normal. A ray that starts inside a primitive hits it at distance 0 with normal `
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lerobot_scvla.sim.objects.base import Box, Cylinder, Primitive
+from lerobot_scvla.sim.objects.mesh import Mesh
 from lerobot_scvla.sim.spec import SceneSpec
 
 BASE_LINK = -1
@@ -41,6 +42,11 @@ class PosedGeometry:
         cyl_radius: ``(C,)``.
         cyl_half: ``(C,)`` half lengths.
         cyl_axis: ``(C,)`` axis index in the link frame.
+        mesh_row: ``(M,)`` the link row of each convex mesh (PartNet-Mobility objects; empty otherwise).
+        mesh_planes: ``(M, P, 4)`` each mesh's half-spaces ``n·x <= d`` in its link frame, padded with
+            ``(0, 0, 0, 1)`` (no constraint).
+        mesh_center: ``(M, 3)`` the centre of each mesh's bounding sphere (link frame).
+        mesh_radius: ``(M,)`` its radius.
     """
 
     link_rot: NDArray[np.float64]
@@ -54,6 +60,10 @@ class PosedGeometry:
     cyl_radius: NDArray[np.float64]
     cyl_half: NDArray[np.float64]
     cyl_axis: NDArray[np.int64]
+    mesh_row: NDArray[np.int64] = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    mesh_planes: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 1, 4)))
+    mesh_center: NDArray[np.float64] = field(default_factory=lambda: np.zeros((0, 3)))
+    mesh_radius: NDArray[np.float64] = field(default_factory=lambda: np.zeros(0))
 
     def bounding_radius(self) -> float:
         """The radius of a world sphere about the origin that contains every primitive."""
@@ -65,10 +75,15 @@ class PosedGeometry:
             np.einsum("cij,cj->ci", self.link_rot[self.cyl_row], self.cyl_center)
             + self.link_trans[self.cyl_row]
         )
+        mc = (
+            np.einsum("mij,mj->mi", self.link_rot[self.mesh_row], self.mesh_center)
+            + self.link_trans[self.mesh_row]
+        )
         reach = np.concatenate(
             [
                 np.linalg.norm(bc, axis=1) + np.linalg.norm(self.box_half, axis=1),
                 np.linalg.norm(cc, axis=1) + np.hypot(self.cyl_radius, self.cyl_half),
+                np.linalg.norm(mc, axis=1) + self.mesh_radius,
             ]
         )
         return float(reach.max()) if reach.size else 0.0
@@ -84,6 +99,15 @@ def posed_geometry(spec: SceneSpec, qpos: ArrayLike | None = None) -> PosedGeome
         rots.append(rot), trans.append(t), ids.append(i), groups.append(part.shapes)
     boxes = [(row, p) for row, g in enumerate(groups) for p in g if isinstance(p, Box)]
     cyls = [(row, p) for row, g in enumerate(groups) for p in g if isinstance(p, Cylinder)]
+    meshes = [(row, p) for row, g in enumerate(groups) for p in g if isinstance(p, Mesh)]
+    n_planes = max([m.planes.shape[0] for _, m in meshes], default=1)
+    planes = np.tile(np.array([0.0, 0.0, 0.0, 1.0]), (len(meshes), n_planes, 1))
+    centers, radii = np.zeros((len(meshes), 3)), np.zeros(len(meshes))
+    for k, (_, m) in enumerate(meshes):
+        planes[k, : m.planes.shape[0]] = m.planes
+        lo, hi = m.aabb()
+        centers[k] = (lo + hi) / 2.0
+        radii[k] = np.linalg.norm(m.vertices - centers[k], axis=1).max()
     return PosedGeometry(
         link_rot=np.array(rots),
         link_trans=np.array(trans),
@@ -96,6 +120,10 @@ def posed_geometry(spec: SceneSpec, qpos: ArrayLike | None = None) -> PosedGeome
         cyl_radius=np.array([p.radius for _, p in cyls], dtype=np.float64),
         cyl_half=np.array([p.half_length for _, p in cyls], dtype=np.float64),
         cyl_axis=np.array([p.axis for _, p in cyls], dtype=np.int64),
+        mesh_row=np.array([r for r, _ in meshes], dtype=np.int64),
+        mesh_planes=planes,
+        mesh_center=centers,
+        mesh_radius=radii,
     )
 
 
@@ -189,6 +217,31 @@ def _ray_cylinders(
     return t, n_local
 
 
+def _ray_convex(ol: NDArray, dl: NDArray, planes: NDArray) -> tuple[NDArray, NDArray]:
+    """``(t, normal_local)`` of rays in each convex mesh's link frame ``(N, M, 3)``; planes ``(M, P, 4)``.
+
+    A ray meets a convex polyhedron where it has entered every half-space and left none (Kay-Kajiya slabs).
+    """
+    n, d = planes[None, :, :, :3], planes[None, :, :, 3]
+    den = np.einsum("nmpk,nmk->nmp", np.broadcast_to(n, (ol.shape[0], *n.shape[1:])), dl)
+    num = d - np.einsum("nmpk,nmk->nmp", np.broadcast_to(n, (ol.shape[0], *n.shape[1:])), ol)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = num / den
+    entering = den < -1e-12
+    exiting = den > 1e-12
+    missed = (~entering & ~exiting & (num < 0.0)).any(axis=-1)  # parallel to a face and outside it
+    t_in = np.where(entering, t, -np.inf)
+    t_out = np.where(exiting, t, np.inf).min(axis=-1)
+    tmin = t_in.max(axis=-1)
+    face = t_in.argmax(axis=-1)
+    hit = ~missed & (t_out >= np.maximum(tmin, 0.0)) & (tmin < np.inf)
+    inside = hit & (tmin < 0.0)
+    t_hit = np.where(hit, np.maximum(tmin, 0.0), np.inf)
+    n_local = planes[np.arange(planes.shape[0])[None, :], face, :3]
+    n_local = np.where(inside[..., None], -dl, n_local)
+    return t_hit, n_local
+
+
 def raycast(
     geom: PosedGeometry, origins: ArrayLike, directions: ArrayLike, max_distance: ArrayLike = np.inf
 ) -> RayHits:
@@ -213,9 +266,12 @@ def raycast(
     closest = np.linalg.norm(o_all + np.maximum(along, 0.0)[:, None] * d_all, axis=1)
     candidates = np.flatnonzero(closest <= radius + 1e-6)
     n_box = geom.box_row.shape[0]
-    prim_row = np.concatenate([geom.box_row, geom.cyl_row])
-    for s in range(0, candidates.size, _CHUNK):
-        sl = candidates[s : s + _CHUNK]
+    prim_row = np.concatenate([geom.box_row, geom.cyl_row, geom.mesh_row])
+    chunk = _CHUNK
+    if geom.mesh_row.shape[0]:  # keep the (rays x meshes x planes) arrays to a few million entries
+        chunk = int(np.clip(2_000_000 // (geom.mesh_row.shape[0] * geom.mesh_planes.shape[1]), 16, _CHUNK))
+    for s in range(0, candidates.size, chunk):
+        sl = candidates[s : s + chunk]
         o, d = o_all[sl], d_all[sl]
         # Rays in every link frame: R^T (o - t), R^T d.
         o_link = np.einsum("lji,nlj->nli", geom.link_rot, o[:, None, :] - geom.link_trans[None])
@@ -234,6 +290,9 @@ def raycast(
                 geom.cyl_half,
                 geom.cyl_axis,
             )
+            ts.append(t), ns.append(nl)
+        if geom.mesh_row.shape[0]:
+            t, nl = _ray_convex(o_link[:, geom.mesh_row], d_link[:, geom.mesh_row], geom.mesh_planes)
             ts.append(t), ns.append(nl)
         if not ts:
             continue

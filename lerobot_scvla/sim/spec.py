@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import NDArray
 
-from lerobot_scvla.scenes import SceneKey
+from lerobot_scvla.scenes import PROCEDURAL, SceneKey
 from lerobot_scvla.sim.objects import OBJECT_RADIUS, ObjectDescription, Part, get_generator
 from lerobot_scvla.sim.objects.base import Colour, Vec3
 
@@ -220,21 +220,33 @@ def _lighting(rng: np.random.Generator) -> Lighting:
 
 
 def make_scene_spec(
-    key: SceneKey, image_size: int | tuple[int, int] = 224, suction: SuctionConfig | None = None
+    key: SceneKey,
+    image_size: int | tuple[int, int] = 224,
+    suction: SuctionConfig | None = None,
+    assets: str = PROCEDURAL,
 ) -> SceneSpec:
-    """The scene ``key`` names (a pure function of the key; ``image_size`` only sets the intrinsics).
+    """The scene ``key`` names, a function of the key and the assets (``image_size`` sets the intrinsics).
 
     Args:
-        key: ``(category, split, seed, index)``; the category must have a procedural generator.
+        key: ``(category, split, seed, index)``.
         image_size: square size, or ``(width, height)``.
         suction: the gripper's parameters (default :data:`DEFAULT_SUCTION`).
+        assets: ``procedural`` (the category's generator) or a folder of PartNet-Mobility objects
+            (:mod:`lerobot_scvla.sim.partnet`: shape ``i`` is the category's ``i``-th object there).
     """
     width, height = (image_size, image_size) if isinstance(image_size, int) else image_size
-    gen = get_generator(key.category)
     orng = key.object_rng()
-    ids = gen.shape_ids(key.shape_split)
-    shape_id = int(ids[int(orng.integers(len(ids)))])
-    obj = gen.make(shape_id)
+    if assets == PROCEDURAL:
+        gen = get_generator(key.category)
+        ids = gen.shape_ids(key.shape_split)
+        shape_id = int(ids[int(orng.integers(len(ids)))])
+        obj = gen.make(shape_id)
+    else:
+        from lerobot_scvla.sim.partnet import make_partnet_object, partnet_shape_ids
+
+        ids = partnet_shape_ids(assets, key.category, key.shape_split)
+        shape_id = int(ids[int(orng.integers(len(ids)))])
+        obj = make_partnet_object(assets, key.category, shape_id)
     target = int(orng.integers(len(obj.parts)))
     frac = float(orng.uniform(*START_FRACTION))
     qpos = tuple(frac * p.joint.limit if i == target else 0.0 for i, p in enumerate(obj.parts))

@@ -24,9 +24,10 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from lerobot_scvla.pose import angle_deg, camera_to_world, is_stop, orthonormalize
-from lerobot_scvla.scenes import SceneKey
+from lerobot_scvla.scenes import PROCEDURAL, SceneKey
 from lerobot_scvla.sim.geometry import BASE_LINK, NO_LINK
 from lerobot_scvla.sim.objects import Box, Cylinder, Primitive
+from lerobot_scvla.sim.objects.mesh import Mesh, unit_cylinder_obj
 from lerobot_scvla.sim.spec import FAR, FOVY_DEG, NEAR, SceneSpec, SuctionConfig, make_scene_spec
 
 GRIPPER_LINK = -3
@@ -221,18 +222,33 @@ class SapienWorld:
                 builder.add_box_visual(pose, prim.half_size, list(prim.colour))
         elif isinstance(prim, Cylinder):
             pose = sapien.Pose(prim.center, _quat_from_matrix(_X_TO_AXIS[prim.axis]))
-            builder.add_cylinder_collision(pose, prim.radius, prim.half_length, density=_DENSITY)
+            # SAPIEN's own cylinder collision is a 32-gon prism, 0.48 % of the radius inside the labels' exact
+            # cylinder; a 90-segment hull keeps PhysX within 0.06 % of it.
+            r, hl = prim.radius, prim.half_length
+            builder.add_convex_collision_from_file(unit_cylinder_obj(), pose, (hl, r, r), density=_DENSITY)
             if self.render_enabled:
                 builder.add_cylinder_visual(pose, prim.radius, prim.half_length, list(prim.colour))
+        elif isinstance(prim, Mesh):
+            builder.add_convex_collision_from_file(prim.collision_file(), sapien.Pose(), density=_DENSITY)
+            if self.render_enabled:
+                if prim.visual_file is not None:
+                    t = prim.visual_transform
+                    scale = float(np.cbrt(np.linalg.det(t[:3, :3])))
+                    vpose = sapien.Pose(t[:3, 3], _quat_from_matrix(t[:3, :3] / scale))
+                    builder.add_visual_from_file(prim.visual_file, vpose, (scale, scale, scale))
+                else:
+                    hull = prim.collision_file()
+                    builder.add_visual_from_file(hull, sapien.Pose(), material=list(prim.colour))
         else:  # pragma: no cover - the description only has these
             raise TypeError(f"Unknown primitive {type(prim).__name__}.")
 
-    def load(self, key: SceneKey) -> SceneSpec:
+    def load(self, key: SceneKey, assets: str = PROCEDURAL) -> SceneSpec:
         """Builds scene ``key`` (object, joint start, camera, lighting) and returns its spec.
 
-        The Scene and camera are kept; only the articulation is rebuilt.
+        The Scene and camera are kept; only the articulation is rebuilt. ``assets`` is ``procedural`` or a
+        folder of PartNet-Mobility objects (see :func:`~lerobot_scvla.sim.spec.make_scene_spec`).
         """
-        spec = make_scene_spec(key, self.image_size, self.suction)
+        spec = make_scene_spec(key, self.image_size, self.suction, assets)
         self.load_spec(spec)
         return spec
 

@@ -114,13 +114,20 @@ def test_wrong_action_is_a_clear_error(make_env):
         env.step(np.zeros(7))
 
 
-def test_groups_keep_built_categories_and_named_unknown_ones_fail():
+def test_groups_keep_built_categories_and_named_unknown_ones_fail(tmp_path):
+    from lerobot_scvla.categories import SEEN_CATEGORIES, UNSEEN_CATEGORIES
     from lerobot_scvla.envs.configuration_sapien import SapienArticulatedEnvConfig
     from lerobot_scvla.envs.factory import available_categories
-    from lerobot_scvla.sim.objects import PROCEDURAL_CATEGORIES
+    from tests.sim.test_partnet import write_cabinet
 
-    assert set(available_categories(SapienArticulatedEnvConfig(task="seen"))) == set(PROCEDURAL_CATEGORIES)
-    with pytest.raises(ValueError, match="No procedural generator"):
-        available_categories(SapienArticulatedEnvConfig(task="Toilet"))
+    assert available_categories(SapienArticulatedEnvConfig(task="seen")) == list(SEEN_CATEGORIES)
+    assert available_categories(SapienArticulatedEnvConfig(task="unseen")) == list(UNSEEN_CATEGORIES)
+    # With a PartNet-Mobility folder, only the categories it has objects of.
+    write_cabinet(tmp_path / "7001")
+    assets = str(tmp_path)
+    seen = available_categories(SapienArticulatedEnvConfig(task="seen", assets=assets))
+    assert seen == ["StorageFurniture"]
+    with pytest.raises(ValueError, match="No PartNet-Mobility objects"):
+        available_categories(SapienArticulatedEnvConfig(task="Toilet", assets=assets))
     with pytest.raises(ValueError, match="none of"):
-        available_categories(SapienArticulatedEnvConfig(task="unseen"))
+        available_categories(SapienArticulatedEnvConfig(task="unseen", assets=assets))

@@ -54,12 +54,13 @@ def test_region_points_succeed(physics_world, category):
 @pytest.mark.parametrize("category", CATEGORIES)
 def test_hinge_strip_fails(physics_world, category):
     """On a revolute part's movable face but within half its min_lever of the hinge: the pull fails."""
-    fails = total = 0
+    fails = total = revolute = 0
     for i in range(SCENES * 3):
         spec = physics_world.load(SceneKey(category, "train", 0, i))
         part = spec.target_part
         if part.joint.kind != "revolute":
             continue
+        revolute += 1
         rng = np.random.default_rng(i)
         hits = _surface_hits(spec)
         n_t = spec.target_normal_world()
@@ -75,6 +76,8 @@ def test_hinge_strip_fails(physics_world, category):
             assert label.position_error, "the hinge strip is outside the region"
             fails += not physics_world.execute(pose).success
             total += 1
+    if not revolute:
+        pytest.skip(f"{category}'s parts are all prismatic (no hinge strip).")
     assert total >= 5
     assert fails >= 0.9 * total
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from lerobot_scvla.prompts import TASK_VERB_STATES
 from lerobot_scvla.scenes import shape_in_split
 from lerobot_scvla.sim.objects import (
     MIN_JOINT_RANGE,
@@ -53,7 +54,8 @@ def test_descriptions_are_valid_and_normalized(category):
         for part in obj.parts:
             assert part.joint.limit >= MIN_JOINT_RANGE
             assert part.joint.kind in ("prismatic", "revolute")
-            assert part.task == f"open the {part.noun}"
+            assert part.task == f"{part.verb} the {part.noun}"
+            assert part.verb in TASK_VERB_STATES, "the detection question knows the verb's state word"
             assert part.region, f"{category} {shape_id} {part.name}: empty region"
             for rect in part.region:
                 assert np.allclose(rect.normal, part.normal), "region faces share the movable plane's normal"
@@ -132,6 +134,6 @@ def test_cut_hinge_strip():
 
 def test_unknown_category_and_bad_shape_id():
     with pytest.raises(ValueError, match="No procedural generator"):
-        make_object("Scissors", 0)
+        make_object("Airplane", 0)
     with pytest.raises(ValueError, match="shape ids"):
         make_object("Box", 10_000)

@@ -18,25 +18,76 @@ from lerobot_scvla.sim.objects.base import (
     Primitive,
     Rect,
 )
+from lerobot_scvla.sim.objects.bottle import BottleGenerator
 from lerobot_scvla.sim.objects.box import BoxGenerator
+from lerobot_scvla.sim.objects.dispenser import DispenserGenerator
+from lerobot_scvla.sim.objects.display import DisplayGenerator
+from lerobot_scvla.sim.objects.door import DoorGenerator
+from lerobot_scvla.sim.objects.faucet import FaucetGenerator
+from lerobot_scvla.sim.objects.folding_chair import FoldingChairGenerator
+from lerobot_scvla.sim.objects.kettle import KettleGenerator
+from lerobot_scvla.sim.objects.kitchen_pot import KitchenPotGenerator
+from lerobot_scvla.sim.objects.lamp import LampGenerator
 from lerobot_scvla.sim.objects.laptop import LaptopGenerator
+from lerobot_scvla.sim.objects.lighter import LighterGenerator
 from lerobot_scvla.sim.objects.microwave import MicrowaveGenerator
+from lerobot_scvla.sim.objects.mouse import MouseGenerator
+from lerobot_scvla.sim.objects.phone import PhoneGenerator
+from lerobot_scvla.sim.objects.pliers import PliersGenerator
 from lerobot_scvla.sim.objects.refrigerator import RefrigeratorGenerator
+from lerobot_scvla.sim.objects.remote import RemoteGenerator
+from lerobot_scvla.sim.objects.safe import SafeGenerator
+from lerobot_scvla.sim.objects.scissors import ScissorsGenerator
+from lerobot_scvla.sim.objects.stapler import StaplerGenerator
 from lerobot_scvla.sim.objects.storage_furniture import StorageFurnitureGenerator
+from lerobot_scvla.sim.objects.suitcase import SuitcaseGenerator
+from lerobot_scvla.sim.objects.switch import SwitchGenerator
+from lerobot_scvla.sim.objects.table import TableGenerator
+from lerobot_scvla.sim.objects.toaster import ToasterGenerator
+from lerobot_scvla.sim.objects.toilet import ToiletGenerator
 from lerobot_scvla.sim.objects.trash_can import TrashCanGenerator
+from lerobot_scvla.sim.objects.usb import USBGenerator
+from lerobot_scvla.sim.objects.washing_machine import WashingMachineGenerator
 
 GENERATORS: dict[str, ObjectGenerator] = {
     g.category: g
     for g in (
+        # The first six (their shapes are pinned: tests and datasets depend on them).
         StorageFurnitureGenerator(),
         RefrigeratorGenerator(),
         MicrowaveGenerator(),
         LaptopGenerator(),
         BoxGenerator(),
         TrashCanGenerator(),
+        # The other seen categories, in the paper's order.
+        SafeGenerator(),
+        DoorGenerator(),
+        DisplayGenerator(),
+        LighterGenerator(),
+        MouseGenerator(),
+        KitchenPotGenerator(),
+        SuitcaseGenerator(),
+        PliersGenerator(),
+        RemoteGenerator(),
+        BottleGenerator(),
+        FoldingChairGenerator(),
+        ToasterGenerator(),
+        LampGenerator(),
+        DispenserGenerator(),
+        # The unseen categories.
+        ToiletGenerator(),
+        ScissorsGenerator(),
+        TableGenerator(),
+        StaplerGenerator(),
+        KettleGenerator(),
+        USBGenerator(),
+        SwitchGenerator(),
+        WashingMachineGenerator(),
+        FaucetGenerator(),
+        PhoneGenerator(),
     )
 }
-"""The categories with a procedural generator, in the benchmark's order of implementation."""
+"""All 30 benchmark categories' procedural generators (the first six first, then the paper's order)."""
 
 PROCEDURAL_CATEGORIES: tuple[str, ...] = tuple(GENERATORS)
 

@@ -173,6 +173,8 @@ class Part:
         normal: the movable face's outward normal at ``q = 0`` (part frame).
         min_lever: for revolute parts, the width of the strip along the hinge axis where a pull fails (the
             region leaves it out; the world sets the joint damping from it); 0 for prismatic parts.
+        verb: the task's verb (``open``, ``lift``, ``pull``, ``rotate``, ``turn``, ...), the real action on
+            this part; ``open`` for drawers, doors and lids.
     """
 
     name: str
@@ -182,11 +184,12 @@ class Part:
     region: tuple[Rect, ...]
     normal: Vec3
     min_lever: float = 0.0
+    verb: str = "open"
 
     @property
     def task(self) -> str:
-        """The plain task, e.g. ``open the drawer``."""
-        return f"open the {self.noun}"
+        """The plain task, e.g. ``open the drawer`` or ``lift the lid``."""
+        return f"{self.verb} the {self.noun}"
 
     def transform(self, q: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         """The part's rigid motion at joint value ``q`` in the object frame: ``x -> R @ x + t``."""
