@@ -8,7 +8,11 @@ from lerobot.configs import FeatureType, NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamWConfig, CosineDecayWithWarmupSchedulerConfig
 
 from lerobot_scvla import schema
+from lerobot_scvla.policy import processor_steps  # noqa: F401  (registers the processor steps by name)
 from lerobot_scvla.pose import POSE_DIM
+
+FINETUNE_MODES = ("full", "adapters")
+SLOW_SYSTEMS = ("model", "oracle_gated")
 
 
 @PreTrainedConfig.register_subclass("scvla")
@@ -31,6 +35,55 @@ class SCVLAConfig(PreTrainedConfig):
         optimizer_grad_clip_norm: gradient clipping norm.
         scheduler_warmup_steps: cosine schedule warm-up.
         scheduler_decay_steps: cosine schedule length.
+        backbone: the vision-language backbone, by name (:data:`lerobot_scvla.policy.backbones.BACKBONES`);
+            ``tiny`` = EfficientNet-Lite0 (ImageNet weights from PyPI) + projector + a small Llama built
+            from a config and trained fully.
+        vision_pretrained: load the EfficientNet-Lite0 ImageNet weights (tiny backbone).
+        vision_trainable_stages: train the last n of the encoder's 7 stages and its head (0 = frozen).
+        image_grid: image tokens per side (the encoder's feature map is average-pooled to this grid).
+        vision_fine_features: each image token also carries its cell's stride-16 encoder features (2 x 2
+            sub-cells; spatial detail for the contact point at no extra tokens).
+        lm_hidden_size: width of the language model.
+        lm_layers: decoder layers.
+        lm_heads: attention heads.
+        lm_kv_heads: key/value heads (grouped-query attention when fewer than ``lm_heads``).
+        lm_intermediate_size: MLP width.
+        lm_dropout: attention dropout.
+        max_seq_len: longest sequence (image tokens + prompt + answer) the language model accepts.
+        lora_rank: rank of the policy's own LoRA adapters on the language model (0 = none).
+        lora_alpha: LoRA scaling numerator (the update is scaled by ``alpha / rank``).
+        lora_dropout: dropout on the adapters' input.
+        lora_targets: names of the language model's linear layers that carry adapters.
+        finetune_mode: ``full`` (language model + projector train, adapters frozen at zero) or ``adapters``
+            (only the LoRA adapters train; the paper's co-fine-tuning and CPL).
+        ema_decay: keep an exponential moving average of the trainable weights (updated in ``update()``
+            after every optimizer step, stored in ``model.safetensors`` and used for inference); 0 = off.
+            The paper's CPL uses 0.999.
+        fast_weight: sampling weight of the fast (pose) prompt family in co-fine-tuning.
+        detect_weight: sampling weight of failure detection (yes / no).
+        cause_weight: sampling weight of the failure cause (position / rotation / both).
+        correct_weight: sampling weight of correction (failed pose + cause + candidate -> pose).
+        literal_loss_weight: weight of the template's literal answer tokens (and the end token) in the loss,
+            relative to the generated ones; constrained decoding forces literals, so they only matter for free
+            generation.
+        bin_label_sigma: if > 0, a generated pose bin's target is a Gaussian of this width (in bins) over
+            the neighbouring bins instead of the one bin (an ordinal-aware cross-entropy); 0 = plain
+            cross-entropy, as in the paper.
+        prompt_seed: seed of the per-frame prompt-family sampling.
+        constrained_decoding: decode with the answer grammars (a pose always parses); ``false`` = free greedy
+            generation, parsed afterwards (for comparison).
+        max_new_tokens: generation limit of free decoding.
+        slow_system: ``model`` (detection, cause and correction asked of this model, candidates from
+            ``expert``) or ``oracle_gated`` (the env's ``oracle.success`` / ``oracle.cause`` replace
+            detection and cause when present; for labelled ablations).
+        expert: the candidate generator of the slow system (:data:`lerobot_scvla.policy.experts.EXPERTS`).
+        expert_radius: ring spacing of the depth expert's candidate contact points, as a fraction of the
+            image width.
+        depth_key: the depth image the expert reads.
+        depth_unit: unit of the loaded depth, ``m`` (``--dataset.depth_output_unit=m``) or ``mm``
+            (LeRobot's default).
+        intrinsics_key: the 3x3 camera matrix the expert reads.
+        rollout_log: a JSON-lines file the policy appends one record per attempt to (off if empty).
     """
 
     n_obs_steps: int = 1
@@ -55,12 +108,89 @@ class SCVLAConfig(PreTrainedConfig):
     scheduler_decay_steps: int = 10_000
     scheduler_decay_lr: float = 1e-5
 
+    # Backbone (the default "tiny" one fits 2 CPU cores).
+    backbone: str = "tiny"
+    vision_pretrained: bool = True
+    vision_trainable_stages: int = 0
+    image_grid: int = 4
+    vision_fine_features: bool = True
+    lm_hidden_size: int = 192
+    lm_layers: int = 4
+    lm_heads: int = 4
+    lm_kv_heads: int = 4
+    lm_intermediate_size: int = 512
+    lm_dropout: float = 0.0
+    max_seq_len: int = 512
+
+    # The policy's own adapters and EMA (both live in model.safetensors).
+    lora_rank: int = 8
+    lora_alpha: float = 16.0
+    lora_dropout: float = 0.0
+    lora_targets: list[str] = field(default_factory=lambda: ["q_proj", "k_proj", "v_proj", "o_proj"])
+    finetune_mode: str = "full"
+    ema_decay: float = 0.0
+
+    # Co-fine-tuning: one prompt family per frame, sampled with these weights among those the frame supports.
+    fast_weight: float = 1.0
+    detect_weight: float = 1.0
+    cause_weight: float = 1.0
+    correct_weight: float = 1.0
+    literal_loss_weight: float = 0.1
+    bin_label_sigma: float = 0.0
+    prompt_seed: int = 0
+
+    # Decoding.
+    constrained_decoding: bool = True
+    max_new_tokens: int = 96
+
+    # Slow system.
+    slow_system: str = "model"
+    expert: str = "depth"
+    expert_radius: float = 0.06
+    depth_key: str = schema.DEPTH
+    depth_unit: str = "m"
+    intrinsics_key: str = schema.INTRINSICS
+    rollout_log: str = ""
+
     def __post_init__(self) -> None:
         super().__post_init__()
         if self.image_size < 32:
             raise ValueError(f"image_size must be at least 32, got {self.image_size}.")
         if self.max_corrections < 0:
             raise ValueError(f"max_corrections must be >= 0, got {self.max_corrections}.")
+        if self.finetune_mode not in FINETUNE_MODES:
+            raise ValueError(
+                f"finetune_mode={self.finetune_mode!r} is not one of {', '.join(FINETUNE_MODES)}."
+            )
+        if self.finetune_mode == "adapters" and self.lora_rank <= 0:
+            raise ValueError("finetune_mode=adapters needs lora_rank > 0.")
+        if not 0.0 <= self.ema_decay < 1.0:
+            raise ValueError(f"ema_decay must be in [0, 1), got {self.ema_decay}.")
+        weights = self.family_weights
+        if any(w < 0 for w in weights.values()) or not any(w > 0 for w in weights.values()):
+            raise ValueError(f"Prompt-family weights must be >= 0 and not all zero; got {weights}.")
+        if self.bin_label_sigma < 0:
+            raise ValueError(f"bin_label_sigma must be >= 0, got {self.bin_label_sigma}.")
+        if self.literal_loss_weight < 0:
+            raise ValueError(f"literal_loss_weight must be >= 0, got {self.literal_loss_weight}.")
+        if self.depth_unit not in ("m", "mm"):
+            raise ValueError(f"depth_unit must be 'm' or 'mm', got {self.depth_unit!r}.")
+        if self.slow_system not in SLOW_SYSTEMS:
+            raise ValueError(f"slow_system={self.slow_system!r} is not one of {', '.join(SLOW_SYSTEMS)}.")
+        if self.image_grid < 1 or self.lm_layers < 1 or self.lm_hidden_size % self.lm_heads:
+            raise ValueError(
+                "image_grid and lm_layers must be >= 1 and lm_hidden_size a multiple of lm_heads."
+            )
+
+    @property
+    def family_weights(self) -> dict[str, float]:
+        """Sampling weight of each prompt family (``fast``, ``detect``, ``cause``, ``correct``)."""
+        return {
+            "fast": self.fast_weight,
+            "detect": self.detect_weight,
+            "cause": self.cause_weight,
+            "correct": self.correct_weight,
+        }
 
     def validate_features(self) -> None:
         """Checks that the dataset provides the front image and a 9-float pose action."""

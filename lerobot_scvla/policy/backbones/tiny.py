@@ -1,0 +1,208 @@
+"""The default backbone (``--policy.backbone=tiny``): trainable on 2 CPU cores in minutes.
+
+* Vision: EfficientNet-Lite0 with ImageNet weights from PyPI (:mod:`.efficientnet`), frozen by default; its
+  stride-32 feature map is pooled to ``image_grid`` x ``image_grid`` tokens, each also carrying its cell's
+  stride-16 features (``vision_fine_features``).
+* Projector: a two-layer MLP to the language model's width, plus a learned position per image token and a
+  learned embedding per image role (front / end state).
+* Language model: a small Llama built from a ``transformers`` config (no pretrained LM is available
+  offline, so it is trained fully), with the policy's own LoRA adapters on its attention projections
+  (:mod:`lerobot_scvla.policy.lora`).
+* Tokenizer: :class:`~lerobot_scvla.policy.tokenizer.WordTokenizer`.
+
+Sequence of one prompt: ``<bos> (<image> image tokens)* prompt tokens <answer> answer tokens <eos>``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, override
+
+import torch
+from torch import nn
+
+from lerobot_scvla import prompts
+from lerobot_scvla.policy.backbones.base import ImageList, VLMBackbone
+from lerobot_scvla.policy.backbones.efficientnet import Lite0Encoder
+from lerobot_scvla.policy.lora import inject_lora, lora_parameters
+from lerobot_scvla.policy.tokenizer import WordTokenizer
+
+if TYPE_CHECKING:
+    from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
+
+IMAGE_ROLES: tuple[str, ...] = (prompts.FRONT_IMAGE, prompts.END_STATE_IMAGE)
+
+
+def build_language_model(config: SCVLAConfig, vocab_size: int, tokenizer: WordTokenizer) -> nn.Module:
+    """A randomly initialized Llama causal LM sized by the policy config."""
+    from transformers import LlamaConfig, LlamaForCausalLM
+
+    lm_config = LlamaConfig(
+        vocab_size=vocab_size,
+        hidden_size=config.lm_hidden_size,
+        intermediate_size=config.lm_intermediate_size,
+        num_hidden_layers=config.lm_layers,
+        num_attention_heads=config.lm_heads,
+        num_key_value_heads=config.lm_kv_heads,
+        max_position_embeddings=config.max_seq_len,
+        attention_dropout=config.lm_dropout,
+        rms_norm_eps=1e-5,
+        tie_word_embeddings=False,
+        pad_token_id=tokenizer.pad_id,
+        bos_token_id=tokenizer.bos_id,
+        eos_token_id=tokenizer.eos_id,
+    )
+    lm_config._attn_implementation = "sdpa"
+    return LlamaForCausalLM(lm_config)
+
+
+class _TinySession:
+    """A Llama KV cache primed with a prompt."""
+
+    def __init__(self, backbone: TinyBackbone, prefix: torch.Tensor):
+        from transformers import DynamicCache
+
+        self._backbone = backbone
+        self.cache = DynamicCache()
+        self.length = prefix.shape[0]
+        self.logits = self._run(prefix[None])
+
+    def _run(self, embeds: torch.Tensor) -> torch.Tensor:
+        out = self._backbone.lm(
+            inputs_embeds=embeds, past_key_values=self.cache, use_cache=True, logits_to_keep=1
+        )
+        return out.logits[0, -1]
+
+    def feed(self, ids: Sequence[int]) -> torch.Tensor:
+        ids_t = torch.as_tensor(list(ids), dtype=torch.long, device=self._backbone.device)
+        embeds = self._backbone.lm.get_input_embeddings()(ids_t)[None]
+        self.length += len(ids)
+        self.logits = self._run(embeds)
+        return self.logits
+
+
+class TinyBackbone(VLMBackbone):
+    """EfficientNet-Lite0 + projector + small Llama.
+
+    Args:
+        config: the policy config (sizes, adapters).
+        tokenizer: the word tokenizer (from a checkpoint, or the default).
+    """
+
+    def __init__(self, config: SCVLAConfig, tokenizer: WordTokenizer | None = None):
+        super().__init__()
+        self.tokenizer = tokenizer or WordTokenizer.default()
+        width = config.lm_hidden_size
+        self.vision = Lite0Encoder(
+            pretrained=config.vision_pretrained,
+            trainable_stages=config.vision_trainable_stages,
+            grid=config.image_grid,
+            fine=config.vision_fine_features,
+        )
+        self._trainable_vision = [p for p in self.vision.parameters() if p.requires_grad]
+        self.projector = nn.Sequential(
+            nn.LayerNorm(self.vision.out_channels),
+            nn.Linear(self.vision.out_channels, width),
+            nn.GELU(),
+            nn.Linear(width, width),
+        )
+        self.image_positions = nn.Parameter(torch.randn(config.image_grid**2, width) * 0.02)
+        self.image_roles = nn.Parameter(torch.randn(len(IMAGE_ROLES), width) * 0.02)
+        self.lm = build_language_model(config, self.tokenizer.vocab_size, self.tokenizer)
+        self.adapter_names: list[str] = []
+        if config.lora_rank > 0:
+            self.adapter_names = inject_lora(
+                self.lm.model, config.lora_targets, config.lora_rank, config.lora_alpha, config.lora_dropout
+            )
+        self.max_seq_len = config.max_seq_len
+
+    @property
+    def device(self) -> torch.device:
+        """Where the weights are."""
+        return self.image_positions.device
+
+    # ------------------------------------------------------------------------------------------- pieces
+
+    def _token_embeds(self, ids: Sequence[int]) -> torch.Tensor:
+        ids_t = torch.as_tensor(list(ids), dtype=torch.long, device=self.device)
+        return self.lm.get_input_embeddings()(ids_t)
+
+    def encode_images(self, images: Sequence[torch.Tensor], roles: Sequence[str]) -> torch.Tensor:
+        """``n`` images -> ``(n, grid * grid, width)`` projected tokens with positions and roles."""
+        x = torch.stack([img.to(self.device, torch.float32) for img in images])
+        tokens = self.projector(self.vision(x)) + self.image_positions
+        role_ids = torch.as_tensor([IMAGE_ROLES.index(r) for r in roles], device=self.device)
+        return tokens + self.image_roles[role_ids][:, None, :]
+
+    def _prefixes(
+        self, images: Sequence[ImageList], prompt_ids: Sequence[Sequence[int]]
+    ) -> list[torch.Tensor]:
+        flat = [img for sample in images for _, img in sample]
+        roles = [role for sample in images for role, _ in sample]
+        encoded = self.encode_images(flat, roles) if flat else None
+        tok = self.tokenizer
+        out, k = [], 0
+        for sample, ids in zip(images, prompt_ids, strict=True):
+            parts = [self._token_embeds([tok.bos_id])]
+            for _ in sample:
+                parts.append(self._token_embeds([tok.image_id]))
+                parts.append(encoded[k])  # type: ignore[index]
+                k += 1
+            parts.append(self._token_embeds([*ids, tok.answer_id]))
+            out.append(torch.cat(parts))
+        return out
+
+    # ---------------------------------------------------------------------------------------- interface
+
+    @override
+    def answer_logits(
+        self,
+        images: Sequence[ImageList],
+        prompt_ids: Sequence[Sequence[int]],
+        answer_ids: Sequence[Sequence[int]],
+    ) -> torch.Tensor:
+        prefixes = self._prefixes(images, prompt_ids)
+        seqs, starts = [], []
+        for prefix, ans in zip(prefixes, answer_ids, strict=True):
+            # The last answer token is only a target: it is never fed.
+            seqs.append(torch.cat([prefix, self._token_embeds(list(ans)[:-1])]))
+            starts.append(prefix.shape[0] - 1)
+        lengths = [s.shape[0] for s in seqs]
+        if max(lengths) > self.max_seq_len:
+            raise ValueError(f"A prompt is {max(lengths)} tokens long; max_seq_len is {self.max_seq_len}.")
+        embeds = nn.utils.rnn.pad_sequence(seqs, batch_first=True)
+        mask = torch.zeros(embeds.shape[:2], dtype=torch.long, device=self.device)
+        for i, n in enumerate(lengths):
+            mask[i, :n] = 1
+        hidden = self.lm.model(inputs_embeds=embeds, attention_mask=mask).last_hidden_state
+        width = max(len(a) for a in answer_ids)
+        index = torch.zeros(len(seqs), width, dtype=torch.long, device=self.device)
+        for i, (start, ans) in enumerate(zip(starts, answer_ids, strict=True)):
+            index[i, : len(ans)] = torch.arange(start, start + len(ans), device=self.device)
+        picked = hidden.gather(1, index[..., None].expand(-1, -1, hidden.shape[-1]))
+        return self.lm.lm_head(picked)
+
+    @override
+    def start_session(self, images: ImageList, prompt_ids: Sequence[int]) -> _TinySession:
+        prefix = self._prefixes([images], [prompt_ids])[0]
+        return _TinySession(self, prefix)
+
+    @override
+    def parameter_groups(self) -> dict[str, list[nn.Parameter]]:
+        adapters = list(lora_parameters(self.lm))
+        adapter_ids = {id(p) for p in adapters}
+        return {
+            "vision": list(self._trainable_vision),
+            "projector": [*self.projector.parameters(), self.image_positions, self.image_roles],
+            "language_model": [p for p in self.lm.parameters() if id(p) not in adapter_ids],
+            "adapters": adapters,
+        }
+
+    @override
+    def default_peft_targets(self) -> dict[str, object]:
+        return {"target_modules": r".*backbone\.lm\.model\.layers\.\d+\.self_attn\.(q_proj|v_proj)\.base"}
+
+    @override
+    def save_assets(self, directory: Path) -> None:
+        self.tokenizer.save(Path(directory))

@@ -1,0 +1,496 @@
+"""``SCVLAPolicy``: one vision-language model, prompted as the fast system (a pose) or the slow system.
+
+Training (``forward``): every frame's prompt families come rendered by the pre-processor
+(:class:`~lerobot_scvla.policy.processor_steps.PromptStep`); the policy samples one family per frame with the
+config's weights among those the frame supports, tokenizes the answer in the grammar's pieces and computes
+cross-entropy on answer tokens only: the generated (slot) tokens with weight 1, the forced literal tokens and
+the end token with ``literal_loss_weight`` (they never matter for constrained decoding; a small weight keeps
+free generation usable for comparison).
+
+Inference (``select_action``): on an episode's first attempt (``observation.attempt.index`` 0 or absent) the
+fast prompt; on later attempts :func:`lerobot_scvla.policy.slow_system.slow_step` (detection -> cause ->
+experts -> correction). Answers are decoded with the grammars (:mod:`lerobot_scvla.policy.decoding`). The
+output is the normalized pose; a NaN row means "stop" and becomes the stop pose in the post-processor.
+
+Checkpoints are LeRobot's (``config.json`` + ``model.safetensors``, which holds the backbone, the policy's own
+LoRA adapters and the EMA) plus the backbone's assets (the tokenizer file), written by ``_save_pretrained``
+and read back by ``from_pretrained``.
+"""
+
+from __future__ import annotations
+
+import builtins
+import logging
+import os
+import random
+import time
+from collections.abc import Iterator
+from contextlib import contextmanager, nullcontext
+from pathlib import Path
+from typing import Any, TypeVar
+
+import numpy as np
+import torch
+import torch.nn.functional as F  # noqa: N812
+from lerobot.configs import PreTrainedConfig
+from lerobot.policies.pretrained import PreTrainedPolicy
+from torch import Tensor
+
+from lerobot_scvla import pose_text, prompts, schema
+from lerobot_scvla.envs import keys as env_keys
+from lerobot_scvla.policy.backbones import ASSET_FILES, make_backbone
+from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
+from lerobot_scvla.policy.decoding import CompiledGrammar, DecodeResult, constrained_decode, free_decode
+from lerobot_scvla.policy.ema import ParameterEMA
+from lerobot_scvla.policy.experts import make_expert
+from lerobot_scvla.policy.processor_steps import POSE_OFFSET, POSE_SCALE, PROMPTS
+from lerobot_scvla.policy.slow_system import (
+    EpisodeState,
+    PoseNormalizer,
+    SlowObservation,
+    SlowSystem,
+    make_slow_system,
+    slow_step,
+)
+from lerobot_scvla.rollout_log import PolicyAttemptRecord, append_record
+from lerobot_scvla.schema import FailureCause
+
+T = TypeVar("T", bound="SCVLAPolicy")
+IGNORE = -100
+_HUB_KWARGS = (
+    "force_download",
+    "resume_download",
+    "proxies",
+    "token",
+    "cache_dir",
+    "local_files_only",
+    "revision",
+)
+
+
+def _row(value: Any, i: int) -> np.ndarray | None:
+    if not isinstance(value, Tensor):
+        return None
+    return value[i].detach().to("cpu", torch.float64).numpy()
+
+
+def _scalar(value: Any, i: int, default: int) -> int:
+    if not isinstance(value, Tensor):
+        return default
+    return int(round(float(value.reshape(value.shape[0], -1)[i, 0])))
+
+
+class SCVLAPolicy(PreTrainedPolicy):
+    """SC-VLA: fast pose prediction and slow self-correction with one model (``--policy.type=scvla``).
+
+    Args:
+        config: the policy config.
+        dataset_stats: the dataset's statistics (unused: the processor normalizes).
+        assets_dir: a checkpoint folder to read the backbone's assets (tokenizer) from; set by
+            :meth:`from_pretrained`.
+        **kwargs: ignored (``dataset_meta`` arrives from LeRobot's factory).
+    """
+
+    config_class = SCVLAConfig
+    name = "scvla"
+
+    def __init__(
+        self,
+        config: SCVLAConfig,
+        dataset_stats: dict[str, dict[str, Tensor]] | None = None,
+        assets_dir: str | Path | None = None,
+        **kwargs: Any,
+    ):
+        super().__init__(config)
+        config.validate_features()
+        self.config: SCVLAConfig = config
+        self.backbone = make_backbone(config, assets_dir)
+        self.tokenizer = self.backbone.tokenizer
+        self.grammars = {
+            family: CompiledGrammar.compile(grammar, self.tokenizer)
+            for family, grammar in prompts.FAMILY_GRAMMARS.items()
+        }
+        self._apply_finetune_mode()
+        self.ema: ParameterEMA | None = None
+        if config.ema_decay > 0:
+            trainable = [(n, p) for n, p in self.named_parameters() if p.requires_grad]
+            self.ema = ParameterEMA(trainable, config.ema_decay)
+        self._rng = random.Random(config.prompt_seed)
+        bin_ids = [self.tokenizer.encode(str(b)) for b in range(pose_text.BIN_MIN, pose_text.BIN_MAX + 1)]
+        self._bin_token_ids = [ids[0] for ids in bin_ids] if all(len(ids) == 1 for ids in bin_ids) else None
+        self.slow_system: SlowSystem = make_slow_system(config.slow_system, self, make_expert(config))
+        self._warned_depth = False
+        self.reset()
+
+    # ------------------------------------------------------------------------------------ parameters
+
+    def _apply_finetune_mode(self) -> None:
+        groups = self.backbone.parameter_groups()
+        for p in self.parameters():
+            p.requires_grad_(False)
+        if self.config.finetune_mode == "full":
+            trainable = [*groups["vision"], *groups["projector"], *groups["language_model"]]
+        else:
+            trainable = list(groups["adapters"])
+        for p in trainable:
+            p.requires_grad_(True)
+
+    def get_optim_params(self) -> list[torch.nn.Parameter]:
+        """The trainable parameters (see ``finetune_mode``)."""
+        return [p for p in self.parameters() if p.requires_grad]
+
+    def parameter_counts(self) -> dict[str, int]:
+        """Parameter counts per backbone group, trainable and total."""
+        counts = {k: sum(p.numel() for p in v) for k, v in self.backbone.parameter_groups().items()}
+        vision = getattr(self.backbone, "vision", None)
+        if vision is not None:
+            counts["vision_total"] = sum(p.numel() for p in vision.parameters())
+        counts["trainable"] = sum(p.numel() for p in self.parameters() if p.requires_grad)
+        counts["total"] = sum(p.numel() for p in self.parameters())
+        return counts
+
+    def update(self) -> None:
+        """Called by LeRobot's train loop after every optimizer step: the EMA step (if enabled)."""
+        if self.ema is not None:
+            self.ema.update()
+
+    @contextmanager
+    def inference_weights(self) -> Iterator[None]:
+        """The weights inference uses: the EMA's when enabled and initialized, else the live ones."""
+        with self.ema.applied() if self.ema is not None else nullcontext():
+            yield
+
+    def _get_default_peft_targets(self) -> dict[str, Any] | None:
+        return self.backbone.default_peft_targets() or None
+
+    def _validate_peft_config(self, peft_config: Any) -> None:
+        super()._validate_peft_config(peft_config)
+        logging.warning(
+            "SC-VLA carries its own LoRA adapters (--policy.finetune_mode=adapters keeps model.safetensors "
+            "self-contained and reloadable with --policy.path); LeRobot's --peft wrapper writes an "
+            "adapter-only checkpoint instead."
+        )
+
+    # ------------------------------------------------------------------------------------ checkpoints
+
+    def _save_pretrained(self, save_directory: Path, state_dict: dict[str, Tensor] | None = None) -> None:
+        super()._save_pretrained(save_directory, state_dict=state_dict)
+        self.backbone.save_assets(Path(save_directory))
+
+    @classmethod
+    def from_pretrained(
+        cls: builtins.type[T],
+        pretrained_name_or_path: str | Path,
+        *,
+        config: PreTrainedConfig | None = None,
+        **kwargs: Any,
+    ) -> T:
+        """LeRobot's loading, plus the backbone's assets (tokenizer) from the same folder or Hub repo."""
+        hub = {k: kwargs[k] for k in _HUB_KWARGS if k in kwargs}
+        if config is None:
+            config = PreTrainedConfig.from_pretrained(pretrained_name_or_path, **hub)
+        kwargs.setdefault("assets_dir", _assets_dir(pretrained_name_or_path, config, hub))
+        return super().from_pretrained(pretrained_name_or_path, config=config, **kwargs)  # type: ignore[misc]
+
+    # -------------------------------------------------------------------------------------- training
+
+    def _family_images(self, batch: dict[str, Any], family: str, i: int) -> list[tuple[str, Tensor]] | None:
+        keys = {
+            prompts.FRONT_IMAGE: self.config.front_key,
+            prompts.END_STATE_IMAGE: self.config.end_state_key,
+        }
+        out = []
+        for role in prompts.FAMILY_IMAGES[family]:
+            img = batch.get(keys[role])
+            if not isinstance(img, Tensor):
+                return None
+            out.append((role, img[i]))
+        return out
+
+    def _sample_family(self, rendered: dict[str, dict[str, Any]]) -> str | None:
+        weights = self.config.family_weights
+        options = [f for f in prompts.FAMILIES if f in rendered and rendered[f]["answer"] is not None]
+        options = [f for f in options if weights[f] > 0]
+        if not options:
+            return None
+        return self._rng.choices(options, weights=[weights[f] for f in options], k=1)[0]
+
+    def forward(self, batch: dict[str, Any], reduction: str = "mean") -> tuple[Tensor, dict[str, Any]]:
+        """Co-fine-tuning loss: one sampled prompt family per frame, cross-entropy on its answer.
+
+        Args:
+            batch: a pre-processed batch (it carries ``scvla.prompts``).
+            reduction: ``mean`` (a scalar) or ``none`` (one loss per frame; frames without a family get 0).
+        """
+        rendered = batch.get(PROMPTS)
+        if rendered is None:
+            raise ValueError(
+                "The batch has no rendered prompts: run it through SC-VLA's pre-processor first."
+            )
+        rows, families, images, prompt_ids, answers, generated = [], [], [], [], [], []
+        for i, frame in enumerate(rendered):
+            family = self._sample_family(frame)
+            imgs = self._family_images(batch, family, i) if family else None
+            if family is None or imgs is None:
+                continue
+            ids, gen = self.grammars[family].answer_ids(frame[family]["answer"])
+            rows.append(i)
+            families.append(family)
+            images.append(imgs)
+            prompt_ids.append(self.tokenizer.encode(frame[family]["text"]))
+            answers.append(ids)
+            generated.append(gen)
+        if not rows:
+            zero = sum(p.sum() for p in self.get_optim_params()) * 0.0
+            return (zero.expand(len(rendered)) if reduction == "none" else zero), {"loss": 0.0}
+        logits = self.backbone.answer_logits(images, prompt_ids, answers)
+        device = logits.device
+        width = logits.shape[1]
+        targets = torch.full((len(rows), width), IGNORE, dtype=torch.long, device=device)
+        gen_mask = torch.zeros(len(rows), width, dtype=torch.bool, device=device)
+        for j, (ids, gen) in enumerate(zip(answers, generated, strict=True)):
+            targets[j, : len(ids)] = torch.as_tensor(ids, device=device)
+            gen_mask[j, : len(gen)] = torch.as_tensor(gen, device=device)
+        lit_mask = (targets != IGNORE) & ~gen_mask
+        ce = F.cross_entropy(
+            logits.flatten(0, 1).float(), targets.flatten(), ignore_index=IGNORE, reduction="none"
+        )
+        ce = ce.view(len(rows), width)
+        if self.config.bin_label_sigma > 0 and self._bin_token_ids is not None:
+            ce = self._soft_bin_loss(logits, targets, gen_mask, ce)
+        gen_loss = (ce * gen_mask).sum(1) / gen_mask.sum(1).clamp(min=1)
+        lit_loss = (ce * lit_mask).sum(1) / lit_mask.sum(1).clamp(min=1)
+        per_frame = gen_loss + self.config.literal_loss_weight * lit_loss
+        info = self._metrics(logits, targets, gen_mask, gen_loss, lit_loss, families)
+        if reduction == "none":
+            full = torch.zeros(len(rendered), device=device, dtype=per_frame.dtype)
+            full[torch.as_tensor(rows, device=device)] = per_frame
+            info["loss"] = float(per_frame.mean().detach())
+            return full, info
+        loss = per_frame.mean()
+        info["loss"] = float(loss.detach())
+        return loss, info
+
+    def _soft_bin_loss(self, logits: Tensor, targets: Tensor, gen_mask: Tensor, ce: Tensor) -> Tensor:
+        """Replaces the loss of generated bin tokens by cross-entropy against a Gaussian over nearby bins."""
+        bin_ids = torch.as_tensor(self._bin_token_ids, device=logits.device)
+        lookup = torch.full((self.tokenizer.vocab_size,), -1, dtype=torch.long, device=logits.device)
+        lookup[bin_ids] = torch.arange(len(bin_ids), device=logits.device)
+        target_bin = lookup[targets.clamp(min=0)]
+        sel = gen_mask & (target_bin >= 0)
+        if not bool(sel.any()):
+            return ce
+        logp = torch.log_softmax(logits[sel].float(), dim=-1)[:, bin_ids]
+        grid = torch.arange(len(bin_ids), device=logits.device, dtype=torch.float32)
+        soft = torch.exp(
+            -0.5 * ((grid[None] - target_bin[sel][:, None].float()) / self.config.bin_label_sigma) ** 2
+        )
+        soft = soft / soft.sum(-1, keepdim=True)
+        out = ce.clone()
+        out[sel] = -(soft * logp).sum(-1)
+        return out
+
+    def _metrics(
+        self,
+        logits: Tensor,
+        targets: Tensor,
+        gen_mask: Tensor,
+        gen_loss: Tensor,
+        lit_loss: Tensor,
+        families: list[str],
+    ) -> dict[str, float]:
+        with torch.no_grad():
+            pred = logits.argmax(-1)
+            correct = (pred == targets) & gen_mask
+            info: dict[str, float] = {
+                "answer_loss": float(gen_loss.mean()),
+                "literal_loss": float(lit_loss.mean()),
+                "answer_token_acc": float(correct.sum() / gen_mask.sum().clamp(min=1)),
+            }
+            for family in prompts.FAMILIES:
+                sel = [j for j, f in enumerate(families) if f == family]
+                if sel:
+                    info[f"loss_{family}"] = float(gen_loss[sel].mean())
+            pose_rows = [j for j, f in enumerate(families) if f in (prompts.FAST, prompts.CORRECT)]
+            if pose_rows and self._bin_token_ids is not None:
+                bin_ids = torch.as_tensor(self._bin_token_ids, device=logits.device)
+                sub = logits[pose_rows][..., bin_ids].argmax(-1) + pose_text.BIN_MIN
+                tgt = targets[pose_rows]
+                mask = gen_mask[pose_rows]
+                lookup = torch.full((self.tokenizer.vocab_size,), 0, dtype=torch.long, device=logits.device)
+                lookup[bin_ids] = torch.arange(pose_text.BIN_MIN, pose_text.BIN_MAX + 1, device=logits.device)
+                tgt_bins = lookup[tgt.clamp(min=0)]
+                err = (sub - tgt_bins).abs().float()
+                info["pose_bin_mae"] = float((err * mask).sum() / mask.sum().clamp(min=1))
+        return info
+
+    # ------------------------------------------------------------------------------------- inference
+
+    def reset(self) -> None:
+        """Clears the per-episode slow-system state (LeRobot calls it when envs reset)."""
+        self._episodes: dict[int, EpisodeState] = {}
+
+    def set_slow_system(self, system: SlowSystem) -> None:
+        """Replaces the slow system (e.g. one with the real experts)."""
+        self.slow_system = system
+
+    @torch.no_grad()
+    def ask(self, family: str, text: str, images: list[tuple[str, Tensor]]) -> DecodeResult:
+        """Answers one prompt of ``family`` about ``images`` (constrained, unless the config says not)."""
+        session = self.backbone.start_session(images, self.tokenizer.encode(text))
+        if self.config.constrained_decoding:
+            return constrained_decode(session, self.grammars[family])
+        return free_decode(
+            session, self.tokenizer, prompts.FAMILY_GRAMMARS[family], self.config.max_new_tokens
+        )
+
+    def _pose_from_answer(self, result: DecodeResult) -> np.ndarray:
+        if not result.parsed:
+            return np.zeros(9)  # an unparsable free answer: the middle of the action range
+        return pose_text.dequantize([int(v) for v in result.values])  # type: ignore[union-attr]
+
+    @torch.no_grad()
+    def predict_action_chunk(self, batch: dict[str, Any], **kwargs: Any) -> Tensor:
+        """``(B, 1, 9)``: one pose per observation."""
+        return self.select_action(batch, **kwargs)[:, None]
+
+    @torch.no_grad()
+    def select_action(self, batch: dict[str, Any], **kwargs: Any) -> Tensor:
+        """The next attempt's pose per env, normalized; NaN rows mean "stop" (see the module docstring)."""
+        self.eval()
+        front = batch[self.config.front_key]
+        n = front.shape[0] if front.ndim == 4 else 1
+        out = torch.zeros(n, 9, dtype=torch.float32, device=front.device)
+        with self.inference_weights():
+            for i in range(n):
+                out[i] = torch.as_tensor(self._decide(batch, i), dtype=torch.float32, device=front.device)
+        return out
+
+    def _decide(self, batch: dict[str, Any], i: int) -> np.ndarray:
+        start = time.perf_counter()
+        attempt = _scalar(batch.get(env_keys.ATTEMPT_INDEX), i, 0)
+        budget = _scalar(batch.get(env_keys.ATTEMPT_MAX), i, 0)
+        if budget > 0 and self.config.max_corrections > budget - 1:
+            raise ValueError(
+                f"--policy.max_corrections={self.config.max_corrections} asks for more corrections than the "
+                f"env allows (attempt.max={budget}: at most {budget - 1}); lower it or raise "
+                "--env.max_attempts."
+            )
+        trace = self.slow_system.begin()
+        if attempt <= 0 or i not in self._episodes:
+            self._episodes[i] = EpisodeState()
+        if attempt <= 0:
+            text = self._fast_prompt(batch, i)
+            result = self.ask(prompts.FAST, text, self._family_images(batch, prompts.FAST, i) or [])
+            trace.prompts[prompts.FAST] = text
+            trace.answers[prompts.FAST] = result.text
+            pose, system = self._pose_from_answer(result), "fast"
+        else:
+            obs = self.slow_observation(batch, i, attempt)
+            decision = slow_step(self.slow_system, obs, self._episodes[i], self.config.max_corrections)
+            pose = decision.pose if decision.pose is not None else np.full(9, np.nan)
+            system = "slow" if decision.pose is not None else "stop"
+        if self.config.rollout_log:
+            self._log(batch, i, attempt, system, trace, pose, time.perf_counter() - start)
+        return pose
+
+    def _fast_prompt(self, batch: dict[str, Any], i: int) -> str:
+        rendered = batch.get(PROMPTS)
+        if rendered is not None and prompts.FAST in rendered[i]:
+            return rendered[i][prompts.FAST]["text"]
+        task = batch.get("task")
+        return prompts.render_fast_prompt(task[i] if isinstance(task, list) else str(task))
+
+    def slow_observation(self, batch: dict[str, Any], i: int, attempt: int = 0) -> SlowObservation:
+        """What the slow system and its experts see of env ``i`` (images, depth, camera, executed pose)."""
+        task = batch.get("task")
+        task = task[i] if isinstance(task, (list, tuple)) else str(task)
+        scale, offset = _row(batch.get(POSE_SCALE), i), _row(batch.get(POSE_OFFSET), i)
+        if scale is None or offset is None:
+            raise ValueError("The batch lacks the pose normalization: run it through SC-VLA's pre-processor.")
+        images = {}
+        for role, key in (
+            (prompts.FRONT_IMAGE, self.config.front_key),
+            (prompts.END_STATE_IMAGE, self.config.end_state_key),
+        ):
+            if isinstance(batch.get(key), Tensor):
+                images[role] = batch[key][i]
+        depth = _row(batch.get(self.config.depth_key), i)
+        if depth is not None:
+            depth = depth.reshape(depth.shape[-2:]) * (1e-3 if self.config.depth_unit == "mm" else 1.0)
+            if not self._warned_depth and np.nanmedian(depth) > 50.0:
+                self._warned_depth = True
+                logging.warning(
+                    "Depth looks like millimetres (median %.0f) but --policy.depth_unit=%s: load datasets "
+                    "with --dataset.depth_output_unit=m or set --policy.depth_unit=mm.",
+                    float(np.nanmedian(depth)),
+                    self.config.depth_unit,
+                )
+        intrinsics = _row(batch.get(self.config.intrinsics_key), i)
+        extrinsics = _row(batch.get(schema.EXTRINSICS), i)
+        oracle_success = batch.get(env_keys.ORACLE_SUCCESS)
+        oracle_cause = batch.get(env_keys.ORACLE_CAUSE)
+        return SlowObservation(
+            task=task,
+            images=images,
+            executed_pose=_row(batch.get(schema.ATTEMPT_POSE), i),
+            normalizer=PoseNormalizer(scale, offset),
+            depth=depth,
+            intrinsics=None if intrinsics is None else intrinsics.reshape(3, 3),
+            extrinsics=None if extrinsics is None else extrinsics.reshape(3, 4),
+            attempt=attempt,
+            scene_index=_scalar(batch.get(env_keys.SCENE_INDEX), i, -1),
+            oracle_success=None if oracle_success is None else bool(_scalar(oracle_success, i, 0)),
+            oracle_cause=None if oracle_cause is None else FailureCause(_scalar(oracle_cause, i, 0)),
+        )
+
+    def _log(
+        self,
+        batch: dict[str, Any],
+        i: int,
+        attempt: int,
+        system: str,
+        trace: Any,
+        pose: np.ndarray,
+        seconds: float,
+    ) -> None:
+        scale, offset = _row(batch.get(POSE_SCALE), i), _row(batch.get(POSE_OFFSET), i)
+        if np.isnan(pose).any():
+            raw = np.zeros(9)
+        elif scale is not None and offset is not None:
+            raw = PoseNormalizer(scale, offset).unnormalize(pose)
+        else:
+            raw = pose
+        record = PolicyAttemptRecord(
+            scene_index=_scalar(batch.get(env_keys.SCENE_INDEX), i, -1),
+            attempt=attempt,
+            system=system,  # type: ignore[arg-type]
+            prompts=dict(trace.prompts),
+            answers=dict(trace.answers),
+            expert_calls=list(trace.expert_calls),
+            seconds=seconds,
+            pose=[float(v) for v in raw],
+        )
+        append_record(os.path.expanduser(self.config.rollout_log), record)
+
+
+def _assets_dir(
+    pretrained_name_or_path: str | Path, config: PreTrainedConfig, hub: dict[str, Any]
+) -> Path | None:
+    """The folder with the backbone's asset files: the checkpoint folder, or their Hub download folder."""
+    if Path(pretrained_name_or_path).is_dir():
+        return Path(pretrained_name_or_path)
+    files = ASSET_FILES.get(getattr(config, "backbone", ""), ())
+    if not files:
+        return None
+    from huggingface_hub import hf_hub_download
+
+    paths = [
+        hf_hub_download(
+            repo_id=str(pretrained_name_or_path),
+            filename=f,
+            **{k: v for k, v in hub.items() if v is not None},
+        )
+        for f in files
+    ]
+    return Path(paths[0]).parent

@@ -1,0 +1,196 @@
+"""Training the SC-VLA policy with LeRobot's own train loop (``lerobot-train`` in a subprocess).
+
+:func:`train_tiny` is the entry point the main job's training stage calls; it returns the checkpoint and the
+metrics LeRobot logged. A subprocess keeps LeRobot's CLI semantics exactly (plugin discovery, draccus
+parsing, ``TrainPipelineConfig`` validation) and isolates its global state (logging, seeds, accelerate).
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import shutil
+import subprocess
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+LAST_CHECKPOINT = Path("checkpoints") / "last" / "pretrained_model"
+_METRIC_RE = re.compile(r"([A-Za-z_/]+):(-?[0-9.]+(?:e[-+]?[0-9]+)?)([KMBT]?)")
+_SUFFIX = {"": 1.0, "K": 1e3, "M": 1e6, "B": 1e9, "T": 1e12}
+
+
+def lerobot_train_executable() -> str:
+    """``lerobot-train`` beside this Python (the venv's ``bin``), else on ``PATH``.
+
+    Raises:
+        FileNotFoundError: if it is not installed.
+    """
+    candidate = Path(sys.executable).parent / "lerobot-train"
+    if candidate.exists():
+        return str(candidate)
+    found = shutil.which("lerobot-train")
+    if not found:
+        raise FileNotFoundError("lerobot-train is not installed (pip install 'lerobot[training]').")
+    return found
+
+
+def parse_train_log(text: str) -> list[dict[str, float]]:
+    """The metric lines LeRobot's train loop logs (``step:25 smpl:200 ... loss:4.123 ... smp/s:38``)."""
+    rows = []
+    for line in text.splitlines():
+        start = line.find("step:")
+        if start < 0 or " loss:" not in line:
+            continue
+        row = {}
+        for name, value, suffix in _METRIC_RE.findall(line[start:]):
+            row[name] = float(value) * _SUFFIX[suffix]
+        if "step" in row and "loss" in row:
+            rows.append(row)
+    return rows
+
+
+@dataclass
+class TrainResult:
+    """What one ``lerobot-train`` run produced.
+
+    Attributes:
+        command: the command line.
+        output_dir: LeRobot's output folder.
+        returncode: the process's exit status.
+        metrics: the logged metric lines (:func:`parse_train_log`).
+        log: the combined stdout / stderr.
+    """
+
+    command: list[str]
+    output_dir: Path
+    returncode: int
+    metrics: list[dict[str, float]] = field(default_factory=list)
+    log: str = ""
+
+    @property
+    def checkpoint(self) -> Path:
+        """The last checkpoint's ``pretrained_model`` folder (``--policy.path`` / ``from_pretrained``)."""
+        return self.output_dir / LAST_CHECKPOINT
+
+    @property
+    def first_loss(self) -> float:
+        """The first logged loss (an average over the first ``log_freq`` steps)."""
+        return self.metrics[0]["loss"]
+
+    @property
+    def last_loss(self) -> float:
+        """The last logged loss."""
+        return self.metrics[-1]["loss"]
+
+    def check(self) -> TrainResult:
+        """Raises ``RuntimeError`` with the log's tail unless the run succeeded and wrote a checkpoint."""
+        if self.returncode != 0 or not (self.checkpoint / "model.safetensors").is_file():
+            raise RuntimeError(
+                f"lerobot-train failed (exit {self.returncode}): {' '.join(self.command)}\n{self.log[-4000:]}"
+            )
+        return self
+
+
+def train_command(
+    dataset_root: str | Path,
+    repo_id: str,
+    output_dir: str | Path,
+    steps: int,
+    batch_size: int = 8,
+    policy_path: str | Path | None = None,
+    policy_type: str = "scvla",
+    device: str = "cpu",
+    log_freq: int | None = None,
+    save_freq: int | None = None,
+    num_workers: int = 0,
+    extra_args: Sequence[str] = (),
+) -> list[str]:
+    """The ``lerobot-train`` command line for an SC-VLA dataset on disk (offline: no Hub, no wandb).
+
+    Args:
+        dataset_root: the LeRobotDataset folder.
+        repo_id: its repo id.
+        output_dir: LeRobot's output folder (must not exist).
+        steps: optimizer steps.
+        batch_size: frames per step.
+        policy_path: fine-tune this checkpoint (``--policy.path``) instead of a fresh ``policy_type``.
+        policy_type: the fresh policy's type (``scvla``; ``act`` for the baseline, with its own flags in
+            ``extra_args``).
+        device: ``cpu`` or ``cuda``.
+        log_freq: metric lines every this many steps (default: steps // 10, at least 1).
+        save_freq: checkpoint every this many steps (default: only at the end).
+        num_workers: data-loader workers.
+        extra_args: more ``--key=value`` flags (e.g. ``--policy.ema_decay=0.999``).
+    """
+    policy_flag = (
+        f"--policy.path={policy_path}" if policy_path is not None else f"--policy.type={policy_type}"
+    )
+    return [
+        lerobot_train_executable(),
+        policy_flag,
+        f"--dataset.repo_id={repo_id}",
+        f"--dataset.root={dataset_root}",
+        "--dataset.depth_output_unit=m",
+        "--policy.push_to_hub=false",
+        f"--policy.device={device}",
+        f"--output_dir={output_dir}",
+        f"--steps={steps}",
+        f"--batch_size={batch_size}",
+        f"--num_workers={num_workers}",
+        f"--log_freq={log_freq or max(1, steps // 10)}",
+        f"--save_freq={save_freq or steps}",
+        "--wandb.enable=false",
+        *extra_args,
+    ]
+
+
+def offline_env(base: Mapping[str, str] | None = None) -> dict[str, str]:
+    """The environment for an offline run: no Hub, no wandb."""
+    env = dict(os.environ if base is None else base)
+    env.setdefault("HF_HUB_OFFLINE", "1")
+    env.setdefault("HF_DATASETS_OFFLINE", "1")
+    env.setdefault("WANDB_MODE", "disabled")
+    return env
+
+
+def train_tiny(
+    dataset_root: str | Path,
+    repo_id: str,
+    output_dir: str | Path,
+    steps: int = 300,
+    batch_size: int = 8,
+    policy_path: str | Path | None = None,
+    extra_args: Sequence[str] = (),
+    device: str = "cpu",
+    timeout: float | None = None,
+    check: bool = True,
+) -> TrainResult:
+    """Trains SC-VLA (the default tiny backbone unless ``extra_args`` say otherwise) with ``lerobot-train``.
+
+    Args:
+        dataset_root: the dataset folder (built by the SC-VLA dataset builders).
+        repo_id: its repo id.
+        output_dir: LeRobot's output folder (must not exist).
+        steps: optimizer steps (300 steps at batch 8 take a few minutes on 2 CPU cores).
+        batch_size: frames per step.
+        policy_path: continue from this checkpoint (``--policy.path``), e.g. for CPL rounds.
+        extra_args: more flags, e.g. ``["--policy.finetune_mode=adapters", "--policy.ema_decay=0.999"]``.
+        device: ``cpu`` or ``cuda``.
+        timeout: seconds before the run is killed.
+        check: raise if the run fails.
+
+    Returns:
+        The run's :class:`TrainResult` (``.checkpoint`` is the ``pretrained_model`` folder).
+    """
+    cmd = train_command(
+        dataset_root, repo_id, output_dir, steps, batch_size, policy_path=policy_path, device=device,
+        extra_args=extra_args,
+    )  # fmt: skip
+    proc = subprocess.run(
+        cmd, capture_output=True, text=True, env=offline_env(), timeout=timeout, check=False
+    )
+    log = proc.stdout + proc.stderr
+    result = TrainResult(cmd, Path(output_dir), proc.returncode, parse_train_log(log), log)
+    return result.check() if check else result

@@ -1,0 +1,247 @@
+"""Every prompt and answer SC-VLA reads or writes, rendered from numeric facts (the one place for wording).
+
+Four prompt families share one model; each sees only its own inputs (function arguments and
+:data:`FAMILY_IMAGES`):
+
+* ``fast`` — the task and the front image: ``"Predict the contact point and orientation for [task]."``
+  Answer: the paper's pose sentence (:mod:`lerobot_scvla.pose_text`).
+* ``detect`` — the task, the front and end-state images and the executed pose in words:
+  ``"... Is the drawer open? Please answer yes or no."`` Answer: ``yes`` / ``no``.
+* ``cause`` — the same inputs as ``detect``, asked after a failure. Answer: ``position`` / ``rotation`` /
+  ``both`` (``other`` is kept in the data but is not a class the model answers).
+* ``correct`` — the task, the front image, the failed pose, the cause and one expert candidate. Answer:
+  a pose.
+
+Poses are quoted as bins (``pose_text.quantize`` of values normalized with the *action* statistics), so a
+number means the same in a prompt and in an answer. Answers are slot values of an
+:class:`~lerobot_scvla.text_grammar.AnswerGrammar`: backbones tokenize them piece by piece and decoding forces
+the literal pieces.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import NDArray
+
+from lerobot_scvla import pose_text
+from lerobot_scvla.schema import ANSWERED_CAUSES, FailureCause
+from lerobot_scvla.text_grammar import AnswerGrammar, choice_grammar
+
+FAST = "fast"
+DETECT = "detect"
+CAUSE = "cause"
+CORRECT = "correct"
+FAMILIES: tuple[str, ...] = (FAST, DETECT, CAUSE, CORRECT)
+
+FRONT_IMAGE = "front"
+END_STATE_IMAGE = "end_state"
+FAMILY_IMAGES: dict[str, tuple[str, ...]] = {
+    FAST: (FRONT_IMAGE,),
+    DETECT: (FRONT_IMAGE, END_STATE_IMAGE),
+    CAUSE: (FRONT_IMAGE, END_STATE_IMAGE),
+    CORRECT: (FRONT_IMAGE,),
+}
+"""Which images each family sees: the fast and correction prompts never see the end state."""
+
+FAST_TEMPLATE = "Predict the contact point and orientation for {task}."
+EXECUTED_TEMPLATE = "The robot executed the pose where the {pose}."
+DETECT_TEMPLATE = "{executed} {question} Please answer yes or no."
+CAUSE_TEMPLATE = (
+    "{executed} It did not {task}. Was the failure caused by position, rotation, or both? "
+    "Please answer position, rotation, or both."
+)
+CORRECT_TEMPLATE = (
+    "The pose where the {failed} failed to {task} because of {cause}. "
+    "The {expert} expert suggests the pose where the {candidate}. "
+    "Predict the corrected contact point and orientation for {task}."
+)
+GENERIC_QUESTION_TEMPLATE = "Is the task {task} done?"
+
+YES = "yes"
+NO = "no"
+DETECT_GRAMMAR: AnswerGrammar = choice_grammar("detection", (YES, NO))
+CAUSE_WORDS: tuple[str, ...] = tuple(c.word for c in ANSWERED_CAUSES)
+CAUSE_GRAMMAR: AnswerGrammar = choice_grammar("cause", CAUSE_WORDS)
+POSE_GRAMMAR: AnswerGrammar = pose_text.POSE_ANSWER_GRAMMAR
+
+FAMILY_GRAMMARS: dict[str, AnswerGrammar] = {
+    FAST: POSE_GRAMMAR,
+    DETECT: DETECT_GRAMMAR,
+    CAUSE: CAUSE_GRAMMAR,
+    CORRECT: POSE_GRAMMAR,
+}
+
+CAUSE_PHRASES: dict[FailureCause, str] = {
+    FailureCause.POSITION: "a position error",
+    FailureCause.ROTATION: "a rotation error",
+    FailureCause.BOTH: "position and rotation errors",
+}
+EXPERT_NAMES: dict[FailureCause, str] = {
+    FailureCause.POSITION: "position",
+    FailureCause.ROTATION: "rotation",
+    FailureCause.BOTH: "position and rotation",
+}
+
+TASK_VERB_STATES: dict[str, str] = {
+    "open": "open",
+    "close": "closed",
+    "pull": "pulled",
+    "push": "pushed",
+    "lift": "lifted",
+    "lower": "lowered",
+    "press": "pressed",
+    "raise": "raised",
+    "rotate": "rotated",
+    "turn": "turned",
+}
+"""Task verb -> the state word of the detection question (``open the drawer`` -> ``Is the drawer open?``)."""
+
+_TASK_RE = re.compile(r"^\s*(?P<verb>[A-Za-z]+)\s+(?P<obj>(?:the|a|an)\s+.+?)\s*[.!]?\s*$")
+
+
+def _bins(bins: Sequence[int] | NDArray[np.int64]) -> list[int]:
+    values = [int(b) for b in np.asarray(bins).reshape(-1)]
+    if len(values) != 9:
+        raise ValueError(f"A quoted pose has 9 bins; got {len(values)}.")
+    return values
+
+
+def _check_task(task: str) -> str:
+    task = " ".join(str(task).split())
+    if not task:
+        raise ValueError("The task string is empty.")
+    return task
+
+
+def task_question(task: str) -> str:
+    """The yes/no question of the detection prompt: ``open the drawer`` -> ``Is the drawer open?``."""
+    task = _check_task(task)
+    m = _TASK_RE.match(task)
+    if m and m.group("verb").lower() in TASK_VERB_STATES:
+        return f"Is {m.group('obj')} {TASK_VERB_STATES[m.group('verb').lower()]}?"
+    return GENERIC_QUESTION_TEMPLATE.format(task=task)
+
+
+def executed_pose_sentence(bins: Sequence[int] | NDArray[np.int64]) -> str:
+    """The executed pose (the robot state) in words."""
+    return EXECUTED_TEMPLATE.format(pose=pose_text.render_pose_phrase(_bins(bins)))
+
+
+def render_fast_prompt(task: str) -> str:
+    """The fast system's prompt: the paper's pose question. Sees only the task (and the front image)."""
+    return FAST_TEMPLATE.format(task=_check_task(task))
+
+
+def render_detect_prompt(task: str, executed_bins: Sequence[int] | NDArray[np.int64]) -> str:
+    """Failure detection: the executed pose in words and the task's yes/no question."""
+    return DETECT_TEMPLATE.format(
+        executed=executed_pose_sentence(executed_bins), question=task_question(task)
+    )
+
+
+def render_cause_prompt(task: str, executed_bins: Sequence[int] | NDArray[np.int64]) -> str:
+    """Failure cause: position, rotation or both."""
+    return CAUSE_TEMPLATE.format(executed=executed_pose_sentence(executed_bins), task=_check_task(task))
+
+
+def _answered_cause(cause: FailureCause | int | str) -> FailureCause:
+    value = FailureCause.from_word(cause) if isinstance(cause, str) else FailureCause(int(cause))
+    if value not in ANSWERED_CAUSES:
+        raise ValueError(f"Cause {value.word!r} is not one the model answers ({', '.join(CAUSE_WORDS)}).")
+    return value
+
+
+def render_correct_prompt(
+    task: str,
+    failed_bins: Sequence[int] | NDArray[np.int64],
+    cause: FailureCause | int | str,
+    candidate_bins: Sequence[int] | NDArray[np.int64],
+) -> str:
+    """Correction: the failed pose, the cause and one expert candidate -> a new pose."""
+    value = _answered_cause(cause)
+    return CORRECT_TEMPLATE.format(
+        failed=pose_text.render_pose_phrase(_bins(failed_bins)),
+        task=_check_task(task),
+        cause=CAUSE_PHRASES[value],
+        expert=EXPERT_NAMES[value],
+        candidate=pose_text.render_pose_phrase(_bins(candidate_bins)),
+    )
+
+
+def pose_answer(bins: Sequence[int] | NDArray[np.int64]) -> list[str]:
+    """The slot values of a pose answer (the fast and correction families)."""
+    return [str(b) for b in _bins(bins)]
+
+
+def detect_answer(success: bool) -> list[str]:
+    """``["yes"]`` for a successful attempt, ``["no"]`` otherwise."""
+    return [YES if success else NO]
+
+
+def cause_answer(cause: FailureCause | int | str) -> list[str]:
+    """``["position"]``, ``["rotation"]`` or ``["both"]``."""
+    return [_answered_cause(cause).word]
+
+
+def render_answer(family: str, values: Sequence[str]) -> str:
+    """The full answer text of ``family`` for slot ``values``."""
+    return FAMILY_GRAMMARS[family].render(list(values))
+
+
+def parse_detect(text: str) -> bool:
+    """``yes`` -> True (task done), ``no`` -> False."""
+    return DETECT_GRAMMAR.parse(text.strip())[0] == YES
+
+
+def parse_cause(text: str) -> FailureCause:
+    """``position`` / ``rotation`` / ``both`` -> :class:`FailureCause`."""
+    return FailureCause.from_word(CAUSE_GRAMMAR.parse(text.strip())[0])
+
+
+def template_texts() -> tuple[str, ...]:
+    """Every fixed template string (for a backbone's vocabulary)."""
+    return (
+        FAST_TEMPLATE,
+        EXECUTED_TEMPLATE,
+        DETECT_TEMPLATE,
+        CAUSE_TEMPLATE,
+        CORRECT_TEMPLATE,
+        GENERIC_QUESTION_TEMPLATE,
+        pose_text.POSE_ANSWER_TEMPLATE,
+        *CAUSE_PHRASES.values(),
+        *EXPERT_NAMES.values(),
+        *TASK_VERB_STATES,
+        *TASK_VERB_STATES.values(),
+        YES,
+        NO,
+        *CAUSE_WORDS,
+    )
+
+
+__all__ = [
+    "CAUSE",
+    "CAUSE_GRAMMAR",
+    "CORRECT",
+    "DETECT",
+    "DETECT_GRAMMAR",
+    "FAMILIES",
+    "FAMILY_GRAMMARS",
+    "FAMILY_IMAGES",
+    "FAST",
+    "POSE_GRAMMAR",
+    "cause_answer",
+    "detect_answer",
+    "parse_cause",
+    "parse_detect",
+    "pose_answer",
+    "render_answer",
+    "render_cause_prompt",
+    "render_correct_prompt",
+    "render_detect_prompt",
+    "render_fast_prompt",
+    "task_question",
+    "template_texts",
+]

@@ -1,0 +1,73 @@
+import inspect
+
+import numpy as np
+import pytest
+
+from lerobot_scvla import pose_text, prompts
+from lerobot_scvla.schema import FailureCause
+
+
+def test_fast_prompt_is_the_papers():
+    assert prompts.render_fast_prompt("open the drawer") == (
+        "Predict the contact point and orientation for open the drawer."
+    )
+    assert prompts.render_answer(prompts.FAST, prompts.pose_answer([1, -2, 3, 4, 5, 6, 7, 8, 9])) == (
+        "The contact point is [1, -2, 3], the gripper up 3D direction is [4, 5, 6], "
+        "and the gripper forward 3D direction is [7, 8, 9]."
+    )
+
+
+def test_detection_question_follows_the_task():
+    text = prompts.render_detect_prompt("open the drawer", [0] * 9)
+    assert text.endswith("Is the drawer open? Please answer yes or no.")
+    assert "contact point is [0, 0, 0]" in text
+    assert prompts.task_question("close the door") == "Is the door closed?"
+    assert prompts.task_question("wiggle it") == "Is the task wiggle it done?"
+
+
+def test_each_family_sees_only_its_inputs():
+    params = {
+        name: list(inspect.signature(fn).parameters)
+        for name, fn in {
+            prompts.FAST: prompts.render_fast_prompt,
+            prompts.DETECT: prompts.render_detect_prompt,
+            prompts.CAUSE: prompts.render_cause_prompt,
+            prompts.CORRECT: prompts.render_correct_prompt,
+        }.items()
+    }
+    assert params[prompts.FAST] == ["task"]
+    assert params[prompts.DETECT] == ["task", "executed_bins"]
+    assert params[prompts.CAUSE] == ["task", "executed_bins"]
+    assert params[prompts.CORRECT] == ["task", "failed_bins", "cause", "candidate_bins"]
+    assert prompts.FAMILY_IMAGES[prompts.FAST] == ("front",)
+    assert prompts.FAMILY_IMAGES[prompts.CORRECT] == ("front",)
+    assert set(prompts.FAMILY_IMAGES[prompts.DETECT]) == {"front", "end_state"}
+
+
+def test_prompts_render_from_numbers_and_quote_bins_like_answers():
+    bins = pose_text.quantize(np.linspace(-1, 1, 9))
+    failed = prompts.render_correct_prompt("open the lid", bins, FailureCause.ROTATION, bins[::-1])
+    assert pose_text.render_pose_phrase(bins) in failed
+    assert pose_text.render_pose_phrase(bins[::-1]) in failed
+    assert "a rotation error" in failed and "rotation expert" in failed
+    assert prompts.render_answer(prompts.FAST, prompts.pose_answer(bins)).removeprefix("The ").removesuffix(
+        "."
+    ) == pose_text.render_pose_phrase(bins)
+
+
+def test_cause_answers_exclude_other():
+    assert prompts.cause_answer(2) == ["rotation"]
+    assert prompts.cause_answer("both") == ["both"]
+    with pytest.raises(ValueError, match="not one the model answers"):
+        prompts.cause_answer(FailureCause.OTHER)
+    with pytest.raises(ValueError):
+        prompts.render_correct_prompt("open the lid", [0] * 9, FailureCause.OTHER, [0] * 9)
+    assert prompts.parse_cause("position") is FailureCause.POSITION
+    assert prompts.parse_detect("yes") and not prompts.parse_detect("no")
+
+
+def test_bad_inputs_are_named():
+    with pytest.raises(ValueError, match="9 bins"):
+        prompts.render_detect_prompt("open the drawer", [0] * 8)
+    with pytest.raises(ValueError, match="empty"):
+        prompts.render_fast_prompt("  ")

@@ -1,0 +1,124 @@
+import numpy as np
+import pytest
+
+from lerobot_scvla import pose as pose_lib
+from lerobot_scvla.policy.experts import DepthSurfaceExpert, RepeatExpert, normal_map, point_map
+from lerobot_scvla.policy.slow_system import (
+    EpisodeState,
+    OracleGatedSlowSystem,
+    PoseNormalizer,
+    SlowObservation,
+    SlowSystem,
+    slow_step,
+)
+from lerobot_scvla.policy.synthetic_data import failed_pose, make_scene
+from lerobot_scvla.schema import FailureCause
+
+
+def _obs(scene, executed, oracle_success=None, oracle_cause=None):
+    return SlowObservation(
+        task=scene.task,
+        images={},
+        executed_pose=executed,
+        normalizer=PoseNormalizer(np.full(9, 0.5), np.zeros(9)),
+        depth=scene.depth.astype(np.float64),
+        intrinsics=scene.intrinsics,
+        oracle_success=oracle_success,
+        oracle_cause=oracle_cause,
+    )
+
+
+class Scripted(SlowSystem):
+    def __init__(self, done_after: int):
+        super().__init__()
+        self.calls: list[str] = []
+        self.done_after = done_after
+
+    def detect(self, obs, executed_pose):
+        self.calls.append("detect")
+        return self.calls.count("detect") > self.done_after
+
+    def cause(self, obs, executed_pose):
+        self.calls.append("cause")
+        return FailureCause.BOTH
+
+    def experts(self, cause, obs, failed_pose, n):
+        self.calls.append("experts")
+        return RepeatExpert().propose(cause, obs, failed_pose, n)
+
+    def correct(self, obs, failed_pose, cause, candidate):
+        self.calls.append("correct")
+        return np.zeros(9)
+
+
+def test_slow_step_asks_cause_and_experts_once_then_corrects():
+    scene = make_scene(np.random.default_rng(0), 32)
+    system, state = Scripted(done_after=2), EpisodeState()
+    obs = _obs(scene, scene.pose)
+    assert slow_step(system, obs, state, max_corrections=3).pose is not None
+    assert slow_step(system, obs, state, max_corrections=3).pose is not None
+    decision = slow_step(system, obs, state, max_corrections=3)
+    assert decision.pose is None and decision.reason == "detected success"
+    assert system.calls == ["detect", "cause", "experts", "correct", "detect", "correct", "detect"]
+
+
+def test_slow_step_stops_after_max_corrections():
+    scene = make_scene(np.random.default_rng(1), 32)
+    system, state = Scripted(done_after=99), EpisodeState()
+    obs = _obs(scene, scene.pose)
+    assert slow_step(system, obs, state, max_corrections=1).pose is not None
+    assert slow_step(system, obs, state, max_corrections=1).reason == "out of corrections"
+    assert slow_step(Scripted(99), obs, EpisodeState(), max_corrections=0).pose is None
+
+
+def test_depth_normals_match_the_plane():
+    scene = make_scene(np.random.default_rng(2), 48)
+    normals = normal_map(point_map(scene.depth, scene.intrinsics))
+    cos = normals[5:-5, 5:-5] @ scene.normal
+    assert cos.min() > 0.999
+
+
+@pytest.mark.parametrize("cause", [FailureCause.POSITION, FailureCause.ROTATION, FailureCause.BOTH])
+def test_depth_expert_candidates_lie_on_the_surface(cause):
+    rng = np.random.default_rng(3)
+    scene = make_scene(rng, 64)
+    bad = failed_pose(rng, scene, cause)
+    fb = DepthSurfaceExpert(radius=0.06).propose(cause, _obs(scene, bad), bad, 4)
+    assert len(fb) == 4 and fb.calls and np.all(np.diff(fb.scores) <= 1e-12)
+    for cand in fb.poses:
+        up_err = pose_lib.rotation_error_deg(cand, scene.normal)
+        if cause in (FailureCause.ROTATION, FailureCause.BOTH):
+            assert up_err < 2.0  # up = -normal: no rotation error any more
+        else:
+            np.testing.assert_allclose(cand[3:6], pose_lib.orthonormalize(bad)[3:6], atol=1e-9)
+        assert abs(np.linalg.norm(cand[3:6]) - 1) < 1e-9
+        if cause is FailureCause.POSITION:
+            assert np.linalg.norm(cand[:3] - bad[:3]) > 0  # position candidates move the point
+    if cause is FailureCause.ROTATION:
+        assert np.linalg.norm(fb.poses[0][:3] - bad[:3]) < 0.2  # the point stays near the failed one
+
+
+def test_depth_expert_without_depth_repeats_the_failed_pose():
+    scene = make_scene(np.random.default_rng(4), 32)
+    obs = _obs(scene, scene.pose)
+    obs.depth = None
+    fb = DepthSurfaceExpert().propose(FailureCause.POSITION, obs, scene.pose, 2)
+    np.testing.assert_allclose(fb.poses, np.stack([scene.pose] * 2))
+
+
+def test_oracle_gated_uses_labels_when_present():
+    class NoModel:
+        def ask(self, *a, **k):
+            raise AssertionError("the model must not be asked")
+
+    system = OracleGatedSlowSystem(NoModel(), RepeatExpert())
+    scene = make_scene(np.random.default_rng(5), 32)
+    obs = _obs(scene, scene.pose, oracle_success=False, oracle_cause=FailureCause.ROTATION)
+    assert system.detect(obs, scene.pose) is False
+    assert system.cause(obs, scene.pose) is FailureCause.ROTATION
+
+
+def test_pose_normalizer_round_trip():
+    norm = PoseNormalizer(np.linspace(0.5, 2, 9), np.linspace(-1, 1, 9))
+    x = np.random.default_rng(0).normal(size=9)
+    np.testing.assert_allclose(norm.unnormalize(norm.normalize(x)), x)
