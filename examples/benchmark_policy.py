@@ -7,7 +7,8 @@ Prints (and optionally writes as JSON):
   (``chunk_size=1``, the front image only, no pretrained ResNet weights: offline; ``use_vae=false``) on the
   same dataset, batch size and loop. LeRobot 0.6.1's ACT reads ``observation.state`` even without a state
   input, so the benchmark feeds it a constant one;
-* decoding, with the SC-VLA model just trained: milliseconds (the prompt's forward pass included) and
+* decoding, with the SC-VLA model just trained (600 steps by default, enough on the synthetic data for its
+  free generation to produce whole answers): milliseconds (the prompt's forward pass included) and
   generated tokens per pose, constrained decoding (literals forced, numbers chosen in the grammar) against
   free greedy generation of the same model, and how often each parses.
 
@@ -146,11 +147,11 @@ def train_worker(policy_type: str, root: Path, repo_id: str, steps: int, batch_s
     }
 
 
-def train_stats(policy_type: str, args: argparse.Namespace, root: Path, out: Path) -> dict:
+def train_stats(policy_type: str, args: argparse.Namespace, root: Path, out: Path, steps: int) -> dict:
     """Runs :func:`train_worker` in a fresh process (so each policy has its own peak memory)."""
     cmd = [
         sys.executable, str(Path(__file__).resolve()), f"--_worker={policy_type}", f"--dataset_root={root}",
-        f"--repo_id={args.repo_id}", f"--steps={args.steps}", f"--batch_size={args.batch_size}",
+        f"--repo_id={args.repo_id}", f"--steps={steps}", f"--batch_size={args.batch_size}",
         f"--work_dir={out}",
     ]  # fmt: skip
     rc, log, wall, rss = run_measured(cmd)
@@ -211,6 +212,7 @@ def report(results: dict, root: Path, batch_size: int) -> None:
             f"{rec['parsed']:>8.0%}"
         )
     head = f"training (batch {batch_size})"
+    # The samples/s are medians of steady-state steps; the loss pair is over the first / last steps run.
     print(f"\n{head:<24}{'samples/s':>10}{'peak RSS MB':>13}{'trainable / total':>22}{'loss first→last':>18}")
     for rec in results["train"]:
         loss = f"{rec['first_loss']:.2f}→{rec['last_loss']:.2f}"
@@ -228,7 +230,8 @@ def main(argv: list[str] | None = None) -> dict:
     parser.add_argument("--dataset_root", type=Path, default=None, help="an SC-VLA LeRobotDataset folder")
     parser.add_argument("--repo_id", default="local/scvla_benchmark")
     parser.add_argument("--image_size", type=int, default=128, help="synthetic dataset image size")
-    parser.add_argument("--steps", type=int, default=60, help="training steps per policy")
+    parser.add_argument("--steps", type=int, default=600, help="SC-VLA training steps (then decoding)")
+    parser.add_argument("--act_steps", type=int, default=60, help="ACT training steps (throughput only)")
     parser.add_argument("--batch_size", type=int, default=8)
     parser.add_argument("--decode_samples", type=int, default=10)
     parser.add_argument("--max_new_tokens", type=int, default=96)
@@ -258,10 +261,11 @@ def main(argv: list[str] | None = None) -> dict:
 
     stamp = time.strftime("%Y%m%d-%H%M%S")
     results: dict = {"device": "cpu", "torch_threads": torch.get_num_threads(), "steps": args.steps}
+    results["act_steps"] = args.act_steps
     ckpt = work / f"scvla_{stamp}"
-    results["train"] = [train_stats("scvla", args, root, ckpt)]
+    results["train"] = [train_stats("scvla", args, root, ckpt, args.steps)]
     if not args.skip_act:
-        results["train"].append(train_stats("act", args, root, work / f"act_{stamp}"))
+        results["train"].append(train_stats("act", args, root, work / f"act_{stamp}", args.act_steps))
     results["decode"] = decode_stats(ckpt, root, args.repo_id, args.decode_samples, args.max_new_tokens)
     report(results, root, args.batch_size)
     if args.output_json:

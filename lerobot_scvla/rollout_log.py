@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 SCHEMA_VERSION = 1
-System = Literal["fast", "slow", "stop", "other"]
+System = Literal["fast", "slow", "fast_resample", "stop", "other"]
 
 
 @dataclass
@@ -70,7 +70,8 @@ class PolicyAttemptRecord:
     Attributes:
         scene_index: joins with :class:`EnvAttemptRecord`.
         attempt: joins with :class:`EnvAttemptRecord`.
-        system: ``fast`` (first attempt), ``slow`` (a correction), ``stop`` (judged done) or ``other``.
+        system: ``fast`` (first attempt), ``slow`` (a correction), ``fast_resample`` (the "Fast x(n+1)"
+            baseline's resampled fast pose), ``stop`` (judged done) or ``other``.
         prompts: each prompt the model read, in order, keyed by family (``fast``, ``detect``, ``cause``, ...).
         answers: the model's answer to each prompt, same keys.
         expert_calls: expert queries made for this attempt.

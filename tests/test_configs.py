@@ -22,7 +22,7 @@ def test_scvla_validate_features_names_the_problem():
     cfg = SCVLAConfig(device="cpu")
     cfg.input_features = {"observation.images.top": PolicyFeature(FeatureType.VISUAL, (3, 64, 64))}
     cfg.output_features = {"action": PolicyFeature(FeatureType.ACTION, (9,))}
-    with pytest.raises(ValueError, match="rename_map"):
+    with pytest.raises(ValueError, match="--policy.front_key"):
         cfg.validate_features()
     cfg.input_features = {schema.FRONT: PolicyFeature(FeatureType.VISUAL, (3, 64, 64))}
     cfg.validate_features()

@@ -11,8 +11,10 @@ from lerobot_scvla import schema
 from lerobot_scvla.policy import processor_steps  # noqa: F401  (registers the processor steps by name)
 from lerobot_scvla.pose import POSE_DIM
 
-FINETUNE_MODES = ("full", "adapters")
-SLOW_SYSTEMS = ("model", "oracle_gated")
+FINETUNE_MODES = ("auto", "full", "adapters")
+TORCH_DTYPES = ("auto", "bfloat16", "float16", "float32")
+FAST_RESAMPLE = "fast_resample"
+SLOW_SYSTEMS = ("model", "oracle_gated", FAST_RESAMPLE)
 
 
 @PreTrainedConfig.register_subclass("scvla")
@@ -37,7 +39,8 @@ class SCVLAConfig(PreTrainedConfig):
         scheduler_decay_steps: cosine schedule length.
         backbone: the vision-language backbone, by name (:data:`lerobot_scvla.policy.backbones.BACKBONES`);
             ``tiny`` = EfficientNet-Lite0 (ImageNet weights from PyPI) + projector + a small Llama built
-            from a config and trained fully.
+            from a config and trained fully. Any other value is a Hugging Face image-text-to-text model (a
+            Hub id or a local folder; :mod:`lerobot_scvla.policy.backbones.hf`, ``docs/backbones.md``).
         vision_pretrained: load the EfficientNet-Lite0 ImageNet weights (tiny backbone).
         vision_trainable_stages: train the last n of the encoder's 7 stages and its head (0 = frozen).
         image_grid: image tokens per side (the encoder's feature map is average-pooled to this grid).
@@ -54,8 +57,10 @@ class SCVLAConfig(PreTrainedConfig):
         lora_alpha: LoRA scaling numerator (the update is scaled by ``alpha / rank``).
         lora_dropout: dropout on the adapters' input.
         lora_targets: names of the language model's linear layers that carry adapters.
-        finetune_mode: ``full`` (language model + projector train, adapters frozen at zero) or ``adapters``
-            (only the LoRA adapters train; the paper's co-fine-tuning and CPL).
+        finetune_mode: ``full`` (language model + projector train, adapters frozen at zero), ``adapters``
+            (only the LoRA adapters train; the paper's co-fine-tuning and CPL) or ``auto`` (the backbone's
+            default: ``full`` for ``tiny``, whose language model starts random; ``adapters`` for a pretrained
+            Hugging Face backbone, whose base stays frozen).
         ema_decay: keep an exponential moving average of the trainable weights (updated in ``update()``
             after every optimizer step, stored in ``model.safetensors`` and used for inference); 0 = off.
             The paper's CPL uses 0.999.
@@ -75,15 +80,38 @@ class SCVLAConfig(PreTrainedConfig):
         max_new_tokens: generation limit of free decoding.
         slow_system: ``model`` (detection, cause and correction asked of this model, candidates from
             ``expert``) or ``oracle_gated`` (the env's ``oracle.success`` / ``oracle.cause`` replace
-            detection and cause when present; for labelled ablations).
+            detection and cause when present; for labelled ablations) or ``fast_resample`` (no slow system:
+            the fair "Fast x(n+1)" baseline samples the fast prompt again on each of the ``max_corrections``
+            later attempts, at ``resample_temperature``).
+        resample_temperature: sampling temperature of ``fast_resample``.
+        correct_with: ``model`` (the correction prompt: failed pose + cause + candidate -> pose, the paper's
+            design) or ``candidate`` (the expert's candidate is sent as it is; an ablation).
         expert: the candidate generator of the slow system (:data:`lerobot_scvla.policy.experts.EXPERTS`).
         expert_radius: ring spacing of the depth expert's candidate contact points, as a fraction of the
             image width.
+        expert_path: the ``learned`` expert's folder (a position-expert checkpoint, optionally with
+            ``experts.json``; :mod:`lerobot_scvla.experts.learned`).
         depth_key: the depth image the expert reads.
         depth_unit: unit of the loaded depth, ``m`` (``--dataset.depth_output_unit=m``) or ``mm``
             (LeRobot's default).
         intrinsics_key: the 3x3 camera matrix the expert reads.
         rollout_log: a JSON-lines file the policy appends one record per attempt to (off if empty).
+        hf_lora_targets: Hugging Face backbones: linear layers of the language model that get LoRA adapters
+            (rank, alpha, dropout from ``lora_*``), by attribute name (``q_proj``), ``all-linear``, or a
+            qualified name / regex matched anywhere in the model (e.g. to adapt the vision tower too).
+        hf_trainable_modules: Hugging Face backbones: modules trained in full beside the adapters (e.g.
+            ``multi_modal_projector``, ``connector``, ``visual.merger``); none by default.
+        torch_dtype: Hugging Face backbones: dtype of the base weights: ``auto`` (``bfloat16`` on a CUDA GPU
+            that supports it, else ``float16`` on CUDA, ``float32`` on the CPU), ``bfloat16``, ``float16``,
+            ``float32``. Adapters always train in float32.
+        trust_remote_code: Hugging Face backbones: let ``transformers`` run code shipped with the model; off
+            unless asked.
+        hf_revision: Hugging Face backbones: the Hub revision (branch, tag or commit) of the base; empty =
+            the default branch.
+        hf_chat_template: Hugging Face backbones: a Jinja chat template for a model that has none (e.g.
+            PaliGemma's pretrained checkpoints); empty = the model's own.
+        hf_gradient_checkpointing: Hugging Face backbones: recompute activations in the backward pass
+            (less memory, slower steps).
     """
 
     n_obs_steps: int = 1
@@ -127,7 +155,7 @@ class SCVLAConfig(PreTrainedConfig):
     lora_alpha: float = 16.0
     lora_dropout: float = 0.0
     lora_targets: list[str] = field(default_factory=lambda: ["q_proj", "k_proj", "v_proj", "o_proj"])
-    finetune_mode: str = "full"
+    finetune_mode: str = "auto"
     ema_decay: float = 0.0
 
     # Co-fine-tuning: one prompt family per frame, sampled with these weights among those the frame supports.
@@ -145,12 +173,24 @@ class SCVLAConfig(PreTrainedConfig):
 
     # Slow system.
     slow_system: str = "model"
+    resample_temperature: float = 1.0
+    correct_with: str = "model"
     expert: str = "depth"
     expert_radius: float = 0.06
+    expert_path: str = ""
     depth_key: str = schema.DEPTH
     depth_unit: str = "m"
     intrinsics_key: str = schema.INTRINSICS
     rollout_log: str = ""
+
+    # Hugging Face backbones (--policy.backbone=<model id or folder>; docs/backbones.md).
+    hf_lora_targets: list[str] = field(default_factory=lambda: ["q_proj", "k_proj", "v_proj", "o_proj"])
+    hf_trainable_modules: list[str] = field(default_factory=list)
+    torch_dtype: str = "auto"
+    trust_remote_code: bool = False
+    hf_revision: str = ""
+    hf_chat_template: str = ""
+    hf_gradient_checkpointing: bool = False
 
     def __post_init__(self) -> None:
         super().__post_init__()
@@ -164,6 +204,8 @@ class SCVLAConfig(PreTrainedConfig):
             )
         if self.finetune_mode == "adapters" and self.lora_rank <= 0:
             raise ValueError("finetune_mode=adapters needs lora_rank > 0.")
+        if self.torch_dtype not in TORCH_DTYPES:
+            raise ValueError(f"torch_dtype={self.torch_dtype!r} is not one of {', '.join(TORCH_DTYPES)}.")
         if not 0.0 <= self.ema_decay < 1.0:
             raise ValueError(f"ema_decay must be in [0, 1), got {self.ema_decay}.")
         weights = self.family_weights
@@ -175,6 +217,8 @@ class SCVLAConfig(PreTrainedConfig):
             raise ValueError(f"literal_loss_weight must be >= 0, got {self.literal_loss_weight}.")
         if self.depth_unit not in ("m", "mm"):
             raise ValueError(f"depth_unit must be 'm' or 'mm', got {self.depth_unit!r}.")
+        if self.correct_with not in ("model", "candidate"):
+            raise ValueError(f"correct_with={self.correct_with!r} is not one of model, candidate.")
         if self.slow_system not in SLOW_SYSTEMS:
             raise ValueError(f"slow_system={self.slow_system!r} is not one of {', '.join(SLOW_SYSTEMS)}.")
         if self.image_grid < 1 or self.lm_layers < 1 or self.lm_hidden_size % self.lm_heads:
@@ -198,8 +242,9 @@ class SCVLAConfig(PreTrainedConfig):
             raise ValueError(
                 f"SC-VLA needs the RGB image {self.front_key!r}; "
                 f"the inputs are {sorted(self.input_features)}. "
-                f"Build data with scvla-build-dataset, or map your camera with "
-                f'--rename_map=\'{{"observation.images.<yours>": "{self.front_key}"}}\'.'
+                "Build data with scvla-build-dataset, or name your camera: --policy.front_key="
+                "observation.images.<yours> (a fresh policy; LeRobot's --rename_map only applies when "
+                "fine-tuning a checkpoint given with --policy.path)."
             )
         action = self.output_features.get("action")
         if action is None or action.type is not FeatureType.ACTION or tuple(action.shape) != (POSE_DIM,):

@@ -193,12 +193,20 @@ class CompiledGrammar:
         return ids, generated
 
 
-def constrained_decode(session: DecodeSession, compiled: CompiledGrammar) -> DecodeResult:
-    """Greedy decoding in the grammar: literals forced (one forward pass each), slots chosen in their trie.
+def constrained_decode(
+    session: DecodeSession,
+    compiled: CompiledGrammar,
+    temperature: float = 0.0,
+    generator: torch.Generator | None = None,
+) -> DecodeResult:
+    """Decoding in the grammar: literals forced (one forward pass each), slots chosen in their trie.
 
     Args:
         session: the model primed with the prompt (its ``logits`` predict the answer's first token).
         compiled: the answer grammar in the session's token ids.
+        temperature: 0 = greedy; above 0, each slot token is sampled from the allowed tokens' softmax at this
+            temperature (the "Fast x(n+1)" baseline resamples the fast system this way).
+        generator: the random generator of sampling (reproducible runs).
     """
     start = time.perf_counter()
     logits = session.logits
@@ -223,7 +231,11 @@ def constrained_decode(session: DecodeSession, compiled: CompiledGrammar) -> Dec
             if node.value is not None:
                 allowed.append(end)
             scores = torch.log_softmax(logits[allowed].float(), dim=-1)
-            best = int(scores.argmax())
+            if temperature > 0:
+                probs = torch.softmax(scores / temperature, dim=-1)
+                best = int(torch.multinomial(probs, 1, generator=generator))
+            else:
+                best = int(scores.argmax())
             logprob += float(scores[best])
             token = allowed[best]
             if node.value is not None and token == end:

@@ -38,8 +38,8 @@ from torch import Tensor
 
 from lerobot_scvla import pose_text, prompts, schema
 from lerobot_scvla.envs import keys as env_keys
-from lerobot_scvla.policy.backbones import ASSET_FILES, make_backbone
-from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
+from lerobot_scvla.policy.backbones import asset_files, make_backbone
+from lerobot_scvla.policy.configuration_scvla import FAST_RESAMPLE, SCVLAConfig
 from lerobot_scvla.policy.decoding import CompiledGrammar, DecodeResult, constrained_decode, free_decode
 from lerobot_scvla.policy.ema import ParameterEMA
 from lerobot_scvla.policy.experts import make_expert
@@ -128,12 +128,25 @@ class SCVLAPolicy(PreTrainedPolicy):
         groups = self.backbone.parameter_groups()
         for p in self.parameters():
             p.requires_grad_(False)
-        if self.config.finetune_mode == "full":
+        mode = self.config.finetune_mode
+        if mode == "auto":
+            mode = self.backbone.default_finetune_mode
+        if mode == "full":
             trainable = [*groups["vision"], *groups["projector"], *groups["language_model"]]
         else:
             trainable = list(groups["adapters"])
         for p in trainable:
             p.requires_grad_(True)
+        n_train = sum(p.numel() for p in self.parameters() if p.requires_grad)
+        n_total = sum(p.numel() for p in self.parameters())
+        logging.info(
+            "SC-VLA (%s, finetune_mode=%s): %d of %d parameters trainable (trainable_fraction=%.6f)",
+            self.config.backbone,
+            mode,
+            n_train,
+            n_total,
+            n_train / max(n_total, 1),
+        )
 
     def get_optim_params(self) -> list[torch.nn.Parameter]:
         """The trainable parameters (see ``finetune_mode``)."""
@@ -174,8 +187,31 @@ class SCVLAPolicy(PreTrainedPolicy):
     # ------------------------------------------------------------------------------------ checkpoints
 
     def _save_pretrained(self, save_directory: Path, state_dict: dict[str, Tensor] | None = None) -> None:
+        # A backbone on a pretrained base (Hugging Face) rebuilds its frozen weights from that base: leave
+        # them out, so model.safetensors holds what training changed (adapters, trained modules, EMA).
+        frozen = {f"backbone.{k}" for k in self.backbone.base_state_keys(frozen_only=True)}
+        if frozen:
+            state = self.state_dict() if state_dict is None else state_dict
+            state_dict = {k: v for k, v in state.items() if k not in frozen}
         super()._save_pretrained(save_directory, state_dict=state_dict)
         self.backbone.save_assets(Path(save_directory))
+
+    @classmethod
+    def _load_as_safetensor(cls, model: T, model_file: str, map_location: str, strict: bool) -> T:
+        """LeRobot's loading, without warnings about base weights a checkpoint leaves out on purpose."""
+        from lerobot.policies.utils import log_model_loading_keys
+        from lerobot.utils.device_utils import resolve_safetensors_device
+        from safetensors.torch import load_model as load_model_as_safetensor
+
+        missing, unexpected = load_model_as_safetensor(
+            model, model_file, strict=False, device=resolve_safetensors_device(map_location)
+        )
+        rebuilt = {f"backbone.{k}" for k in model.backbone.base_state_keys()}
+        missing = [k for k in missing if k not in rebuilt]
+        if strict and (missing or unexpected):
+            raise RuntimeError(f"Missing keys {missing}, unexpected keys {unexpected} in {model_file}.")
+        log_model_loading_keys(missing, unexpected)
+        return model
 
     @classmethod
     def from_pretrained(
@@ -307,11 +343,18 @@ class SCVLAPolicy(PreTrainedPolicy):
                 "literal_loss": float(lit_loss.mean()),
                 "answer_token_acc": float(correct.sum() / gen_mask.sum().clamp(min=1)),
             }
+            # Under DDP (accelerate launch) LeRobot reduces the logged metrics across ranks by position: every
+            # rank must log the same keys in the same order, so an absent family logs 0 there.
+            distributed = torch.distributed.is_available() and torch.distributed.is_initialized()
             for family in prompts.FAMILIES:
                 sel = [j for j, f in enumerate(families) if f == family]
                 if sel:
                     info[f"loss_{family}"] = float(gen_loss[sel].mean())
+                elif distributed:
+                    info[f"loss_{family}"] = 0.0
             pose_rows = [j for j, f in enumerate(families) if f in (prompts.FAST, prompts.CORRECT)]
+            if distributed and not pose_rows and self._bin_token_ids is not None:
+                info["pose_bin_mae"] = 0.0
             if pose_rows and self._bin_token_ids is not None:
                 bin_ids = torch.as_tensor(self._bin_token_ids, device=logits.device)
                 sub = logits[pose_rows][..., bin_ids].argmax(-1) + pose_text.BIN_MIN
@@ -335,11 +378,21 @@ class SCVLAPolicy(PreTrainedPolicy):
         self.slow_system = system
 
     @torch.no_grad()
-    def ask(self, family: str, text: str, images: list[tuple[str, Tensor]]) -> DecodeResult:
-        """Answers one prompt of ``family`` about ``images`` (constrained, unless the config says not)."""
+    def ask(
+        self, family: str, text: str, images: list[tuple[str, Tensor]], temperature: float = 0.0
+    ) -> DecodeResult:
+        """Answers one prompt of ``family`` about ``images`` (constrained, unless the config says not).
+
+        ``temperature > 0`` samples the answer in the grammar (the "Fast x(n+1)" baseline) instead of
+        taking the most likely one.
+        """
         session = self.backbone.start_session(images, self.tokenizer.encode(text))
         if self.config.constrained_decoding:
-            return constrained_decode(session, self.grammars[family])
+            if temperature > 0 and not hasattr(self, "_sampler"):
+                self._sampler = torch.Generator().manual_seed(self.config.prompt_seed)
+            return constrained_decode(
+                session, self.grammars[family], temperature, getattr(self, "_sampler", None)
+            )
         return free_decode(
             session, self.tokenizer, prompts.FAMILY_GRAMMARS[family], self.config.max_new_tokens
         )
@@ -379,12 +432,18 @@ class SCVLAPolicy(PreTrainedPolicy):
         trace = self.slow_system.begin()
         if attempt <= 0 or i not in self._episodes:
             self._episodes[i] = EpisodeState()
-        if attempt <= 0:
+        resample = self.config.slow_system == FAST_RESAMPLE
+        if attempt <= 0 or (resample and attempt <= self.config.max_corrections):
+            # The fast system; with slow_system=fast_resample, sampled again on each later attempt.
             text = self._fast_prompt(batch, i)
-            result = self.ask(prompts.FAST, text, self._family_images(batch, prompts.FAST, i) or [])
+            temperature = self.config.resample_temperature if attempt > 0 else 0.0
+            images = self._family_images(batch, prompts.FAST, i) or []
+            result = self.ask(prompts.FAST, text, images, temperature)
             trace.prompts[prompts.FAST] = text
             trace.answers[prompts.FAST] = result.text
-            pose, system = self._pose_from_answer(result), "fast"
+            pose, system = self._pose_from_answer(result), ("fast" if attempt <= 0 else "fast_resample")
+        elif resample:
+            pose, system = np.full(9, np.nan), "stop"
         else:
             obs = self.slow_observation(batch, i, attempt)
             decision = slow_step(self.slow_system, obs, self._episodes[i], self.config.max_corrections)
@@ -480,7 +539,7 @@ def _assets_dir(
     """The folder with the backbone's asset files: the checkpoint folder, or their Hub download folder."""
     if Path(pretrained_name_or_path).is_dir():
         return Path(pretrained_name_or_path)
-    files = ASSET_FILES.get(getattr(config, "backbone", ""), ())
+    files = asset_files(getattr(config, "backbone", ""))
     if not files:
         return None
     from huggingface_hub import hf_hub_download

@@ -221,6 +221,10 @@ class ModelSlowSystem(SlowSystem):
         cause: FailureCause,
         candidate: NDArray[np.float64],
     ) -> NDArray[np.float64]:
+        if getattr(getattr(self.model, "config", None), "correct_with", "model") == "candidate":
+            # The ablation "experts correct alone": the candidate itself, the model not asked.
+            self.trace.answers[prompts.CORRECT] = "candidate"
+            return obs.normalizer.normalize(candidate)
         text = prompts.render_correct_prompt(
             obs.task, obs.normalizer.bins(failed_pose), cause, obs.normalizer.bins(candidate)
         )
@@ -282,10 +286,15 @@ def slow_step(
 
 
 def make_slow_system(name: str, model: PromptModel, expert: Expert) -> SlowSystem:
-    """The slow system ``name`` names (``model`` or ``oracle_gated``)."""
+    """The slow system ``name`` names (``model`` or ``oracle_gated``).
+
+    ``fast_resample`` (the "Fast x(n+1)" baseline, handled by the policy itself) keeps a ``model`` slow
+    system that it never calls.
+    """
     systems: Mapping[str, type[ModelSlowSystem]] = {
         "model": ModelSlowSystem,
         "oracle_gated": OracleGatedSlowSystem,
+        "fast_resample": ModelSlowSystem,
     }
     if name not in systems:
         raise ValueError(f"Unknown slow system {name!r}; known: {', '.join(systems)}.")

@@ -50,8 +50,13 @@ TASK_WORDS: tuple[str, ...] = (
     "flap", "knob", "button", "switch", "cap", "seat", "tray", "shelf", "cabinet", "fridge", "oven",
     "part", "object", "it", "this", "that", "robot", "gripper", "arm", "hand", "move", "grasp", "slide",
     "flip", "unplug", "take", "put", "place", "is", "are", "was", "not", "done", "task", "can", "please",
+    "open", "close", "pull", "push", "lift", "raise", "lower", "rotate", "turn", "press", "handset", "head",
+    "lever", "hinge", "wheel", "window", "board", "leg", "body", "base", "bucket", "slider", "caster",
+    "spout", "blade", "keyboard", "phone", "toilet", "kettle", "faucet", "stapler", "scissors", "pliers",
 )  # fmt: skip
-"""Words of plain tasks (``open the drawer``) beyond the templates' own."""
+"""Words of plain tasks (``open the drawer``, ``lift the handset``) beyond the templates' own: every verb and
+noun the procedural generators use (a test checks all of them encode word by word) and PartNet-Mobility's
+common part names."""
 
 
 def _pieces(text: str) -> list[str]:

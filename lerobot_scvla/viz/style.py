@@ -25,8 +25,12 @@ OTHER: RGB = (120, 120, 120)
 AFFORDANCE: RGB = (0, 220, 200)
 CLOUD_FALLBACK: RGB = (170, 170, 180)
 
-_SYSTEMS: dict[str, RGB] = {"fast": FAST, "slow": SLOW, "action": ACTION, "stop": OTHER, "other": OTHER}
-_MARKERS: dict[str, str] = {"fast": "o", "slow": "s", "action": "*", "stop": "x", "other": "D"}
+_SYSTEMS: dict[str, RGB] = {
+    "fast": FAST, "fast_resample": FAST, "slow": SLOW, "action": ACTION, "stop": OTHER, "other": OTHER,
+}  # fmt: skip
+_MARKERS: dict[str, str] = {
+    "fast": "o", "fast_resample": "^", "slow": "s", "action": "*", "stop": "x", "other": "D",
+}  # fmt: skip
 
 
 def outcome_colour(outcome: str) -> RGB:

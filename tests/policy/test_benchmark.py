@@ -13,8 +13,8 @@ def test_benchmark_example_runs(tmp_path):
     out = tmp_path / "bench.json"
     cmd = [
         sys.executable, str(REPO / "examples" / "benchmark_policy.py"), "--image_size=64", "--steps=6",
-        "--batch_size=4", "--decode_samples=2", "--max_new_tokens=16", f"--work_dir={tmp_path}",
-        f"--output_json={out}",
+        "--act_steps=6", "--batch_size=4", "--decode_samples=2", "--max_new_tokens=16",
+        f"--work_dir={tmp_path}", f"--output_json={out}",
     ]  # fmt: skip
     proc = subprocess.run(cmd, capture_output=True, text=True, env=offline_env(), cwd=REPO, timeout=900)
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-4000:]

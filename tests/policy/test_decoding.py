@@ -60,6 +60,19 @@ def test_pose_grammar_forces_literals_and_generates_nine_tokens():
     assert tok.decode(ids) == pose_text.render_pose_answer(bins)
 
 
+def test_sampling_stays_in_the_grammar_and_varies():
+    tok = WordTokenizer.default()
+    compiled = CompiledGrammar.compile(prompts.POSE_GRAMMAR, tok)
+    gen = torch.Generator().manual_seed(0)
+    greedy = {constrained_decode(RandomSession(tok.vocab_size, 7), compiled).text for _ in range(3)}
+    sampled = {
+        constrained_decode(RandomSession(tok.vocab_size, 7), compiled, temperature=2.0, generator=gen).text
+        for _ in range(5)
+    }
+    assert len(greedy) == 1 and len(sampled) > 1
+    assert all(len(pose_text.parse_pose_answer(t)) == 9 for t in sampled)
+
+
 def test_choice_grammars_compile_to_one_token():
     tok = WordTokenizer.default()
     for family, n in ((prompts.DETECT, 2), (prompts.CAUSE, 3)):

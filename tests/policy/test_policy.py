@@ -81,6 +81,25 @@ def test_select_action_fast_then_slow_then_stop(dataset, tmp_path):
     assert policy._episodes == {}
 
 
+def test_fast_resample_samples_the_fast_prompt_within_the_budget(dataset, tmp_path):
+    """The "Fast x(n+1)" baseline: no slow system, the fast prompt sampled again on each later attempt."""
+    log = tmp_path / "policy.jsonl"
+    policy, pre, _ = make_small_policy(
+        dataset,
+        slow_system="fast_resample",
+        max_corrections=2,
+        resample_temperature=5.0,
+        rollout_log=str(log),
+    )
+    policy.slow_system.detect = None  # type: ignore[method-assign]  (never asked)
+    acts = [policy.select_action(pre(env_observation(dataset, [0], attempt=a))) for a in range(4)]
+    assert all(torch.isfinite(a).all() for a in acts[:3]) and torch.isnan(acts[3]).all()
+    assert len({tuple(a[0].tolist()) for a in acts[:3]}) >= 2  # sampled at temperature 5: poses differ
+    records = [r for r in read_records(log) if isinstance(r, PolicyAttemptRecord)]
+    assert [r.system for r in records] == ["fast", "fast_resample", "fast_resample", "stop"]
+    assert all(set(r.prompts) == {prompts.FAST} for r in records[:3])
+
+
 def test_detected_success_sends_the_stop_action(dataset):
     policy, pre, post = make_small_policy(dataset)
     policy.slow_system.detect = lambda obs, pose: True  # type: ignore[method-assign]

@@ -8,7 +8,7 @@ from lerobot_scvla.policy.tokenizer import TOKENIZER_FILE, WordTokenizer, defaul
 
 # The default vocabulary's fingerprint. If it changes, old checkpoints still load their own saved vocabulary,
 # but a fresh policy's ids differ: update it deliberately (it follows the prompt templates' words).
-GOLDEN_FINGERPRINT = "efff5f517bb0ee2511c3d7d2ad58811c1b2c6cdc79d1fbbe566bba2653007e5c"
+GOLDEN_FINGERPRINT = "798d382759a050a4db9396217eb53e7dc1d3cabfe088f60b865d3c21540e2f5a"
 
 
 def test_vocabulary_is_deterministic_and_has_single_token_bins():
@@ -62,3 +62,21 @@ def test_save_load_identical(tmp_path):
     assert loaded.tokens == tok.tokens and loaded.fingerprint == tok.fingerprint
     text = prompts.render_cause_prompt("open the door", [5] * 9)
     assert loaded.encode(text) == tok.encode(text)
+
+
+def test_every_generated_task_encodes_word_by_word():
+    """Each task the 30 procedural generators produce is one token per word (no character fallback)."""
+    from lerobot_scvla.categories import ALL_CATEGORIES
+    from lerobot_scvla.scenes import SceneKey
+    from lerobot_scvla.sim.spec import make_scene_spec
+
+    tok = WordTokenizer.default()
+    tasks = {
+        make_scene_spec(SceneKey(category, split, 0, i), (32, 32)).task
+        for category in ALL_CATEGORIES
+        for split in ("train", "test")
+        for i in range(12)
+    }
+    assert len(tasks) >= 15
+    for task in tasks:
+        assert len(tok.encode(task)) == len(task.split()), task  # one token per word (with its space)

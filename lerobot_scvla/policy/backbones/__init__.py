@@ -1,8 +1,9 @@
 """Backbones of the SC-VLA policy, by name (``--policy.backbone``).
 
 ``tiny`` (default): EfficientNet-Lite0 (ImageNet weights from PyPI) + projector + a small Llama trained fully.
-A later backbone wraps any Hugging Face image-text-to-text model by name or path behind the same interface
-(:class:`~lerobot_scvla.policy.backbones.base.VLMBackbone`).
+Any other value is a Hugging Face image-text-to-text model, by Hub id or local folder
+(:class:`~lerobot_scvla.policy.backbones.hf.HFBackbone`: base frozen, LoRA adapters). Both sit behind the same
+interface (:class:`~lerobot_scvla.policy.backbones.base.VLMBackbone`).
 """
 
 from __future__ import annotations
@@ -27,23 +28,66 @@ def _make_tiny(config: SCVLAConfig, assets_dir: Path | None) -> VLMBackbone:
     return TinyBackbone(config, tokenizer)
 
 
+def _make_hf(config: SCVLAConfig, assets_dir: Path | None) -> VLMBackbone:
+    from lerobot_scvla.policy.backbones.hf import HFBackbone, resolve_model_name
+
+    # A local folder is made absolute here, so the checkpoint's config.json names it wherever it runs from.
+    config.backbone = resolve_model_name(config.backbone)
+    return HFBackbone(config, assets_dir)
+
+
 BACKBONES: dict[str, Callable[[SCVLAConfig, Path | None], VLMBackbone]] = {"tiny": _make_tiny}
-"""Backbone factories: ``(config, checkpoint folder or None) -> backbone``."""
+"""Backbone factories by name: ``(config, checkpoint folder or None) -> backbone``."""
 
 ASSET_FILES: dict[str, tuple[str, ...]] = {"tiny": ("scvla_tokenizer.json",)}
-"""Files beside ``model.safetensors`` a backbone reads back from a checkpoint."""
+"""Files beside ``model.safetensors`` a named backbone reads back from a checkpoint."""
+
+HF_ASSET_FILES: tuple[str, ...] = ("scvla_hf_backbone.json",)
+"""The same for a Hugging Face backbone (what the checkpoint's base must match)."""
+
+
+def is_hf_backbone(name: str) -> bool:
+    """Whether ``--policy.backbone=name`` means a Hugging Face model (any name that is not registered)."""
+    return name not in BACKBONES
+
+
+def asset_files(name: str) -> tuple[str, ...]:
+    """The asset files a checkpoint of backbone ``name`` carries."""
+    return ASSET_FILES.get(name, ()) if not is_hf_backbone(name) else HF_ASSET_FILES
 
 
 def make_backbone(config: SCVLAConfig, assets_dir: str | Path | None = None) -> VLMBackbone:
-    """Builds ``config.backbone``, reading its assets (tokenizer) from a checkpoint folder when given.
+    """Builds ``config.backbone``, reading its assets from a checkpoint folder when given.
+
+    A registered name builds that backbone; any other name loads a Hugging Face image-text-to-text model.
 
     Raises:
-        ValueError: naming the known backbones.
+        ValueError: if the name is neither registered nor a loadable Hugging Face model (a
+            ``ModelNotFoundError`` naming the registered backbones), or the model does not fit.
     """
     factory = BACKBONES.get(config.backbone)
-    if factory is None:
-        raise ValueError(f"Unknown backbone {config.backbone!r}; known: {', '.join(BACKBONES)}.")
-    return factory(config, Path(assets_dir) if assets_dir is not None else None)
+    assets = Path(assets_dir) if assets_dir is not None else None
+    if factory is not None:
+        return factory(config, assets)
+    if not config.backbone.strip():
+        raise ValueError(
+            f"--policy.backbone is empty; known: {', '.join(BACKBONES)} or a Hugging Face model."
+        )
+    from lerobot_scvla.policy.backbones.hf import ModelNotFoundError
+
+    try:
+        return _make_hf(config, assets)
+    except ModelNotFoundError as err:
+        raise ModelNotFoundError(f"{err} (registered backbones: {', '.join(BACKBONES)}).") from err
 
 
-__all__ = ["ASSET_FILES", "BACKBONES", "ImageList", "VLMBackbone", "make_backbone"]
+__all__ = [
+    "ASSET_FILES",
+    "BACKBONES",
+    "HF_ASSET_FILES",
+    "ImageList",
+    "VLMBackbone",
+    "asset_files",
+    "is_hf_backbone",
+    "make_backbone",
+]

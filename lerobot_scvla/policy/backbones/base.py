@@ -7,8 +7,8 @@ A backbone owns its tokenizer, its image encoder and its language model. The pol
   (:mod:`lerobot_scvla.policy.decoding`),
 
 plus its parameter groups (for freezing and fine-tuning modes) and any files a checkpoint must carry
-(:meth:`VLMBackbone.save_assets`). A later backbone wraps any Hugging Face image-text-to-text model behind the
-same methods.
+(:meth:`VLMBackbone.save_assets`). A backbone built on a pretrained base names the tensors it rebuilds from
+that base (:meth:`VLMBackbone.base_state_keys`), which a checkpoint may leave out.
 """
 
 from __future__ import annotations
@@ -32,6 +32,8 @@ class VLMBackbone(nn.Module, ABC):
     """A vision-language model the policy prompts."""
 
     tokenizer: TextTokenizer
+    default_finetune_mode: str = "full"
+    """What ``--policy.finetune_mode=auto`` means for this backbone."""
 
     @abstractmethod
     def answer_logits(
@@ -57,6 +59,14 @@ class VLMBackbone(nn.Module, ABC):
     def default_peft_targets(self) -> dict[str, object]:
         """Modules LeRobot's ``--peft`` wrapper targets by default (``target_modules`` etc.)."""
         return {}
+
+    def base_state_keys(self, frozen_only: bool = False) -> set[str]:
+        """State-dict keys (relative to the backbone) rebuilt from a pretrained base when the policy loads.
+
+        Args:
+            frozen_only: only those not trained now: a checkpoint leaves them out of ``model.safetensors``.
+        """
+        return set()
 
     def save_assets(self, directory: Path) -> None:  # noqa: B027  (optional hook)
         """Writes files a checkpoint needs besides ``model.safetensors`` (e.g. the tokenizer)."""

@@ -34,6 +34,24 @@ if TYPE_CHECKING:
 IMAGE_ROLES: tuple[str, ...] = (prompts.FRONT_IMAGE, prompts.END_STATE_IMAGE)
 
 
+POSITION_SCALE = 0.3
+
+
+def sincos_2d(grid: int, width: int) -> torch.Tensor:
+    """``(grid * grid, width)`` 2-D sine-cosine position codes (half the channels rows, half columns)."""
+    quarter = max(1, width // 4)
+    freqs = 1.0 / (100.0 ** (torch.arange(quarter, dtype=torch.float32) / quarter))
+    pos = torch.arange(grid, dtype=torch.float32)
+    rows, cols = torch.meshgrid(pos, pos, indexing="ij")
+
+    def code(p: torch.Tensor) -> torch.Tensor:
+        angles = p.reshape(-1, 1) * freqs[None] * (torch.pi / max(grid, 1))
+        return torch.cat([angles.sin(), angles.cos()], dim=1)
+
+    out = torch.cat([code(rows), code(cols)], dim=1)
+    return nn.functional.pad(out, (0, width - out.shape[1]))[:, :width]
+
+
 def build_language_model(config: SCVLAConfig, vocab_size: int, tokenizer: WordTokenizer) -> nn.Module:
     """A randomly initialized Llama causal LM sized by the policy config."""
     from transformers import LlamaConfig, LlamaForCausalLM
@@ -107,8 +125,9 @@ class TinyBackbone(VLMBackbone):
             nn.GELU(),
             nn.Linear(width, width),
         )
-        self.image_positions = nn.Parameter(torch.randn(config.image_grid**2, width) * 0.02)
-        self.image_roles = nn.Parameter(torch.randn(len(IMAGE_ROLES), width) * 0.02)
+        # Start with a clear "where": 2-D sine-cosine positions, at the scale of the projected features.
+        self.image_positions = nn.Parameter(POSITION_SCALE * sincos_2d(config.image_grid, width))
+        self.image_roles = nn.Parameter(torch.randn(len(IMAGE_ROLES), width) * POSITION_SCALE)
         self.lm = build_language_model(config, self.tokenizer.vocab_size, self.tokenizer)
         self.adapter_names: list[str] = []
         if config.lora_rank > 0:
