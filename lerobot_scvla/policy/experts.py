@@ -2,14 +2,16 @@
 
 An :class:`Expert` sees only what a real robot has — the images, depth, the camera intrinsics and
 extrinsics and the failed pose — never labels. The real experts (a Where2Act-style affordance model with a
-reasoning VLM for position, an AnyGrasp-style model for rotation) have their own issue; this module holds
-simple geometric stand-ins behind the same interface:
+reasoning VLM for position, an AnyGrasp-style model for rotation) live in :mod:`lerobot_scvla.experts`
+(``learned``); this module holds the interface and simple geometric stand-ins:
 
 * ``depth`` (:class:`DepthSurfaceExpert`): contact points on the depth surface around the failed contact
   point, with ``up = -(surface normal)`` estimated from the depth map. Position errors move the point
   (rings around the failed pixel) and keep the failed orientation; rotation errors keep the point (within
   the paper's 5-pixel box) and take the local normal; ``both`` does both.
 * ``repeat`` (:class:`RepeatExpert`): the failed pose itself (a baseline: correction without feedback).
+* ``learned`` (:class:`lerobot_scvla.experts.learned.LearnedExpert`): the learned position expert, the
+  reasoning expert and the point-cloud rotation expert, loaded from ``--policy.expert_path``.
 """
 
 from __future__ import annotations
@@ -227,7 +229,11 @@ def make_expert(config: SCVLAConfig) -> Expert:
         return DepthSurfaceExpert(radius=config.expert_radius)
     if config.expert == "repeat":
         return RepeatExpert()
-    raise ValueError(f"Unknown expert {config.expert!r}; known: depth, repeat.")
+    if config.expert == "learned":
+        from lerobot_scvla.experts.learned import LearnedExpert
+
+        return LearnedExpert.from_path(config.expert_path)
+    raise ValueError(f"Unknown expert {config.expert!r}; known: {', '.join(EXPERTS)}.")
 
 
-EXPERTS = ("depth", "repeat")
+EXPERTS = ("depth", "repeat", "learned")

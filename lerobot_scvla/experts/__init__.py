@@ -1,0 +1,15 @@
+"""The slow system's experts, in the paper's roles (Section 3.2.2), seeing only an RGB-D view.
+
+* position (Where2Act's role): :class:`~lerobot_scvla.experts.position.PositionExpert`, a learned per-pixel
+  actionability network and its top-k contact points; trained with ``scvla-train-position-expert``;
+* rotation (AnyGrasp's role): :class:`~lerobot_scvla.experts.rotation.RotationExpert`, gripper rotations from
+  the depth point cloud in a box around a contact point;
+* reasoning (GPT-4V's role): :class:`~lerobot_scvla.experts.reasoning.ReasoningExpert`, numbered candidate
+  points shown to any OpenAI-compatible chat-completions endpoint, with an offline rule when there is none;
+* :class:`~lerobot_scvla.experts.learned.LearnedExpert`: the three behind the slow system's ``Expert``
+  interface (``--policy.expert=learned``), and the experts' own zero-shot pose
+  (``--policy.type=scvla_experts``).
+
+Every expert reads an :class:`~lerobot_scvla.experts.views.RGBDView` (image, depth, intrinsics, extrinsics,
+task): never segmentation, labels or simulator state. See ``docs/experts.md``.
+"""
