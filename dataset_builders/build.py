@@ -57,7 +57,7 @@ def make_world(cfg: BuildDatasetConfig) -> Any:
 
     world = get_world(render=True, image_size=cfg.image_size)
     if not getattr(world, "_scvla_warm", False):
-        world.load(SceneKey(cfg.build_categories[0], cfg.split, cfg.seed, 0))
+        world.load(SceneKey(cfg.build_categories[0], cfg.split, cfg.seed, 0), assets=cfg.assets)
         world.render()
         world._scvla_warm = True
     return world

@@ -23,7 +23,7 @@ logger = logging.getLogger(__name__)
 DATASET_FPS = 1
 """Frames per second written to ``info.json``: every episode is one frame, so the value is nominal."""
 
-GENERATOR_VERSION = 1
+GENERATOR_VERSION = 2
 """Bumped when the sample or candidate generators change what a given seed produces."""
 
 
@@ -166,12 +166,7 @@ class BuildDatasetConfig(SceneFlags):
         self.validate()
 
     def validate(self) -> None:
-        """Checks every flag; raises ``ValueError`` (or ``NotImplementedError`` for PartNet assets)."""
-        if self.assets != PROCEDURAL:
-            raise NotImplementedError(
-                f"assets={self.assets!r}: the simulator builds procedural objects only so far; "
-                "PartNet-Mobility folders come with the assets work. Use --assets=procedural."
-            )
+        """Checks every flag; raises ``ValueError`` naming the flag and the fix."""
         if self.num_success < 0 or self.num_failure < 0 or self.num_success + self.num_failure == 0:
             raise ValueError("num_success and num_failure must be >= 0 and not both 0.")
         if self.num_failure and self.corrections_per_failure < 1:
@@ -190,29 +185,32 @@ class BuildDatasetConfig(SceneFlags):
 
     @property
     def build_categories(self) -> list[str]:
-        """The categories samples cycle through: the task's categories that have a procedural generator.
+        """The categories samples cycle through: the task's categories the assets can build.
 
-        A group (``seen`` / ``unseen`` / ``all``) keeps the categories that have one (with a warning naming
-        the rest); an explicitly named category without one is an error.
+        With ``--assets=procedural`` those with a procedural generator; with a PartNet-Mobility folder those
+        it has objects of (:func:`lerobot_scvla.sim.partnet.categories_with_assets`). A group (``seen`` /
+        ``unseen`` / ``all``) keeps the categories it can build (with a warning naming the rest); an
+        explicitly named category that cannot be built is an error.
         """
-        from lerobot_scvla.sim.objects import PROCEDURAL_CATEGORIES
+        from lerobot_scvla.sim.partnet import categories_with_assets
 
+        available = categories_with_assets(self.assets)
+        what = "procedural generator" if self.assets == PROCEDURAL else f"object in {self.assets}"
         wanted = self.categories
-        have = [c for c in wanted if c in PROCEDURAL_CATEGORIES]
-        missing = [c for c in wanted if c not in PROCEDURAL_CATEGORIES]
+        have = [c for c in wanted if c in available]
+        missing = [c for c in wanted if c not in available]
         if self.task not in ("seen", "unseen", "all") and missing:
             raise ValueError(
-                f"No procedural generator for {', '.join(missing)} yet; available: "
-                f"{', '.join(PROCEDURAL_CATEGORIES)}."
+                f"No {what} for {', '.join(missing)}; available: {', '.join(available) or 'none'}."
             )
         if not have:
             raise ValueError(
-                f"task={self.task!r} names no category with a procedural generator; available: "
-                f"{', '.join(PROCEDURAL_CATEGORIES)}."
+                f"task={self.task!r} names no category with a {what}; available: "
+                f"{', '.join(available) or 'none'}."
             )
         if missing and (self.task, tuple(missing)) not in _WARNED:
             _WARNED.add((self.task, tuple(missing)))
-            logger.warning("task=%s: no generator yet for %s; building %s.", self.task, missing, have)
+            logger.warning("task=%s: no %s for %s; building %s.", self.task, what, missing, have)
         return have
 
     @property

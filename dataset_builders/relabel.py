@@ -8,10 +8,11 @@ has (images, depth, camera, the failed pose and its cause), verifies a correctio
 verified success around it, as the builder does), and writes a new dataset whose failure frames carry
 ``source = LEARNED``. Success frames are copied unchanged.
 
-An expert is named by ``--experts``: one of the policy's experts (``depth``, ``repeat``:
-``lerobot_scvla.policy.experts``) or ``package.module:factory``, a callable returning a
-:data:`CandidateProvider`. Relabelling runs in one process with a physics-only world (images come from the
-source dataset); it is much cheaper than a build, since nothing is rendered.
+An expert is named by ``--experts``: one of the policy's experts (``depth``, ``repeat``, or ``learned``
+with ``--expert_path=<position expert folder>``: ``lerobot_scvla.policy.experts``) or
+``package.module:factory``, a callable returning a :data:`CandidateProvider`. Relabelling runs in one
+process with a physics-only world (images come from the source dataset); it is much cheaper than a build,
+since nothing is rendered.
 """
 
 from __future__ import annotations
@@ -30,7 +31,7 @@ from numpy.typing import NDArray
 
 from lerobot_scvla import schema
 from lerobot_scvla.categories import ALL_CATEGORIES
-from lerobot_scvla.scenes import SPLITS, SceneKey
+from lerobot_scvla.scenes import PROCEDURAL, SPLITS, SceneKey
 from lerobot_scvla.schema import CandidateSource, FailureCause
 
 logger = logging.getLogger(__name__)
@@ -67,15 +68,18 @@ CandidateProvider = Callable[[FailureContext, int], tuple[NDArray[np.floating], 
 """``provider(context, n) -> (poses (m, 9), scores (m,))``, best first, ``m <= n``."""
 
 
-def policy_expert_provider(name: str) -> CandidateProvider:
-    """A provider around one of the policy's experts (``lerobot_scvla.policy.experts``)."""
+def policy_expert_provider(name: str, expert_path: str = "") -> CandidateProvider:
+    """A provider around one of the policy's experts (``lerobot_scvla.policy.experts``).
+
+    ``expert_path`` is the ``learned`` experts' folder.
+    """
     import torch
 
     from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
     from lerobot_scvla.policy.experts import make_expert
     from lerobot_scvla.policy.slow_system import PoseNormalizer, SlowObservation
 
-    expert = make_expert(SCVLAConfig(expert=name))
+    expert = make_expert(SCVLAConfig(expert=name, expert_path=expert_path))
 
     def provide(ctx: FailureContext, n: int) -> tuple[NDArray[np.floating], NDArray[np.floating]]:
         images = {
@@ -99,13 +103,13 @@ def policy_expert_provider(name: str) -> CandidateProvider:
     return provide
 
 
-def resolve_provider(spec: str) -> CandidateProvider:
-    """``depth`` / ``repeat`` (the policy's experts) or ``package.module:factory`` (called without args)."""
+def resolve_provider(spec: str, expert_path: str = "") -> CandidateProvider:
+    """The policy's experts (``depth``, ``repeat``, ``learned``) or ``package.module:factory`` (no args)."""
     if ":" in spec:
         module, _, attr = spec.partition(":")
         factory = getattr(importlib.import_module(module), attr)
         return factory()
-    return policy_expert_provider(spec)
+    return policy_expert_provider(spec, expert_path)
 
 
 @dataclass
@@ -117,9 +121,13 @@ class RelabelConfig:
         src_root: the source dataset's folder.
         repo_id: the relabelled dataset's id.
         root: its folder (must not exist unless ``overwrite``).
-        experts: ``depth`` | ``repeat`` | ``package.module:factory``.
+        experts: ``depth`` | ``repeat`` | ``learned`` | ``package.module:factory``.
+        expert_path: the ``learned`` experts' folder (from ``scvla-train-position-expert``).
         corrections_per_failure: frames per failure (default: the source's).
-        seed: the scene seed (default: the source build's, from ``meta/scvla_build.json``).
+        seed: the scene seed when the source frames lack ``scene.seed`` (default: the source build's, from
+            ``meta/scvla_build.json``).
+        assets: ``procedural`` or the PartNet-Mobility folder the source was built from (default: the
+            source build's).
         fallback_tries: region contacts tried when a candidate fails, to verify a correction.
         overwrite: replace ``root``.
     """
@@ -129,8 +137,10 @@ class RelabelConfig:
     repo_id: str = "local/scvla_sapien_relabelled"
     root: str | None = None
     experts: str = "depth"
+    expert_path: str = ""
     corrections_per_failure: int | None = None
     seed: int | None = None
+    assets: str | None = None
     fallback_tries: int = 16
     overwrite: bool = False
 
@@ -168,13 +178,14 @@ def relabel_dataset(cfg: RelabelConfig, provider: CandidateProvider | None = Non
     from lerobot_scvla.sim.world import get_world
 
     datasets.disable_progress_bars()
-    provider = provider or resolve_provider(cfg.experts)
+    provider = provider or resolve_provider(cfg.experts, cfg.expert_path)
     src = LeRobotDataset(cfg.src_repo_id, root=cfg.src_root, depth_output_unit="m")
     info = read_build_info(src.root) or {}
     params = info.get("params", {})
     seed = cfg.seed if cfg.seed is not None else params.get("seed")
-    if seed is None:
+    if seed is None and schema.SCENE_SEED not in src.meta.features:
         raise ValueError("The source has no build record: pass --seed (the scene seed it was built with).")
+    assets = cfg.assets or params.get("assets") or PROCEDURAL
     k_frames = cfg.corrections_per_failure or params.get("corrections_per_failure") or 4
     root = Path(cfg.root) if cfg.root else None
     if root is not None and root.exists():
@@ -214,10 +225,10 @@ def relabel_dataset(cfg: RelabelConfig, provider: CandidateProvider | None = Non
         key = SceneKey(
             cats[int(frame[schema.SCENE_CATEGORY].reshape(-1)[0])],
             SPLITS[int(frame[schema.SCENE_SPLIT].reshape(-1)[0])],
-            int(seed),
+            int(frame[schema.SCENE_SEED].reshape(-1)[0]) if schema.SCENE_SEED in frame else int(seed),
             int(frame[schema.SCENE_INDEX].reshape(-1)[0]),
         )
-        spec = world.load(key)
+        spec = world.load(key, assets=assets)
         ctx = FailureContext(
             task=frame["task"],
             front=frame[schema.FRONT],

@@ -88,19 +88,20 @@ def make_frame(
 ) -> dict[str, Any]:
     """One schema frame (numpy values of the schema's shapes and dtypes, plus ``task``)."""
     if candidates is None:
-        cand = np.zeros((schema.MAX_CANDIDATES, 9), dtype=np.float32)
+        cand = np.zeros(schema.MAX_CANDIDATES * 9, dtype=np.float32)
         scores = np.zeros(schema.MAX_CANDIDATES, dtype=np.float32)
         mask = np.zeros(schema.MAX_CANDIDATES, dtype=np.int64)
         source = CandidateSource.NONE
     else:
         cand, scores, mask = candidates.padded(schema.MAX_CANDIDATES)
+        cand = cand.reshape(-1)
         source = candidates.source
     return {
         schema.FRONT: front.rgb,
         schema.END_STATE: end_state.rgb,
         schema.DEPTH: front.depth.astype(np.float32),
-        schema.INTRINSICS: front.intrinsics.astype(np.float32),
-        schema.EXTRINSICS: front.extrinsics.astype(np.float32),
+        schema.INTRINSICS: front.intrinsics.astype(np.float32).reshape(-1),
+        schema.EXTRINSICS: front.extrinsics.astype(np.float32).reshape(-1),
         schema.ATTEMPT_POSE: np.asarray(pose, dtype=np.float32),
         schema.ATTEMPT_SUCCESS: _scalar(int(result.success), np.int64),
         schema.ATTEMPT_CAUSE: _scalar(int(cause), np.int64),
@@ -114,6 +115,7 @@ def make_frame(
         schema.SCENE_INDEX: _scalar(spec.key.index, np.int64),
         schema.SCENE_CATEGORY: _scalar(CATEGORY_INDEX[spec.key.category], np.int64),
         schema.SCENE_SPLIT: _scalar(SPLITS.index(spec.key.split), np.int64),
+        schema.SCENE_SEED: _scalar(spec.key.seed, np.int64),
         schema.DISPLACEMENT: _scalar(result.displacement, np.float32),
         "task": spec.task,
     }
@@ -279,7 +281,7 @@ def make_sample(world: SapienWorld, job: SampleJob, cfg: BuildDatasetConfig) -> 
     stats = {"tries": 0, "moves": 0, "attempts": 0, "candidates_executed": 0}
     stats.update({"candidates_succeeded": 0, "fallbacks": 0, "rejected_corrections": 0})
     for move in range(cfg.sampling.max_scene_moves + 1):
-        spec = world.load(job.scene_key(move))
+        spec = world.load(job.scene_key(move), assets=cfg.assets)
         front = world.render()
         stats["moves"] = move
         for attempt in range(cfg.sampling.max_tries):

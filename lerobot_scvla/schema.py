@@ -38,6 +38,7 @@ CANDIDATE_INDEX = "candidate_index"
 SCENE_INDEX = "scene.index"
 SCENE_CATEGORY = "scene.category"
 SCENE_SPLIT = "scene.split"
+SCENE_SEED = "scene.seed"
 DISPLACEMENT = "attempt.displacement"
 
 RGB_KEYS = (FRONT, END_STATE)
@@ -45,6 +46,11 @@ IMAGE_KEYS = (FRONT, END_STATE, DEPTH)
 
 MAX_CANDIDATES = 8
 """Expert candidates are padded to this many rows; ``observation.expert.mask`` marks the real ones."""
+
+INTRINSICS_NAMES = tuple(f"k{r}{c}" for r in range(3) for c in range(3))
+"""The 3x3 camera matrix, stored flat in row-major order (``reshape(3, 3)`` to read it)."""
+EXTRINSICS_NAMES = tuple(f"t{r}{c}" for r in range(3) for c in range(4))
+"""The 3x4 world-to-camera matrix (OpenCV frame), stored flat in row-major order (``reshape(3, 4)``)."""
 
 
 class FailureCause(IntEnum):
@@ -140,12 +146,12 @@ def dataset_features(image_size: int, max_candidates: int = MAX_CANDIDATES) -> d
         FRONT: _image(image_size, image_size, 3),
         END_STATE: _image(image_size, image_size, 3),
         DEPTH: depth,
-        INTRINSICS: {"dtype": "float32", "shape": (3, 3), "names": None},
-        EXTRINSICS: {"dtype": "float32", "shape": (3, 4), "names": None},
+        INTRINSICS: _vector(9, list(INTRINSICS_NAMES)),
+        EXTRINSICS: _vector(12, list(EXTRINSICS_NAMES)),
         ATTEMPT_POSE: _vector(POSE_DIM, list(POSE_NAMES)),
         ATTEMPT_SUCCESS: _vector(1, ["success"], "int64"),
         ATTEMPT_CAUSE: _vector(1, ["cause"], "int64"),
-        CANDIDATES: {"dtype": "float32", "shape": (max_candidates, POSE_DIM), "names": None},
+        CANDIDATES: _vector(max_candidates * POSE_DIM),
         CANDIDATE_SCORES: _vector(max_candidates),
         CANDIDATE_MASK: _vector(max_candidates, None, "int64"),
         CANDIDATE_SOURCE: _vector(1, ["source"], "int64"),
@@ -155,6 +161,7 @@ def dataset_features(image_size: int, max_candidates: int = MAX_CANDIDATES) -> d
         SCENE_INDEX: _vector(1, None, "int64"),
         SCENE_CATEGORY: _vector(1, None, "int64"),
         SCENE_SPLIT: _vector(1, None, "int64"),
+        SCENE_SEED: _vector(1, None, "int64"),
         DISPLACEMENT: _vector(1),
     }
 
@@ -165,5 +172,6 @@ def check_features(features: dict[str, Any], required: tuple[str, ...] = (FRONT,
     if missing:
         raise KeyError(
             f"The dataset lacks feature(s) {missing}. SC-VLA datasets are built with scvla-build-dataset; "
-            f"for another dataset, map its keys with --rename_map (e.g. its RGB camera onto {FRONT!r})."
+            f"for another dataset, name its keys (e.g. --policy.front_key=<its RGB camera> for {FRONT!r}; "
+            "LeRobot's --rename_map when fine-tuning a checkpoint)."
         )

@@ -13,7 +13,11 @@ def test_feature_shapes():
     assert f[schema.DEPTH]["shape"] == (64, 64, 1)
     assert f[schema.DEPTH]["info"]["is_depth_map"] is True
     assert f[schema.ACTION]["shape"] == (POSE_DIM,)
-    assert f[schema.CANDIDATES]["shape"] == (schema.MAX_CANDIDATES, POSE_DIM)
+    assert f[schema.CANDIDATES]["shape"] == (schema.MAX_CANDIDATES * POSE_DIM,)
+    assert f[schema.INTRINSICS]["shape"] == (9,) and f[schema.EXTRINSICS]["shape"] == (12,)
+    assert all(len(ft["shape"]) == 1 for k, ft in f.items() if ft["dtype"] != "image"), (
+        "flat for dataset tools"
+    )
     assert all(k.startswith("observation.") for k in schema.EXCLUDED_FROM_NORMALIZATION)
     assert all(f[k]["dtype"] != "string" for k in f), "facts stay numeric"
 
@@ -30,7 +34,7 @@ def test_failure_causes():
 
 
 def test_missing_feature_error_names_the_fix():
-    with pytest.raises(KeyError, match="rename_map"):
+    with pytest.raises(KeyError, match="front_key"):
         schema.check_features({"action": {}})
 
 
@@ -40,12 +44,12 @@ def _frame(size: int, rng: np.random.Generator) -> dict:
         schema.FRONT: rng.integers(0, 255, (size, size, 3), dtype=np.uint8),
         schema.END_STATE: rng.integers(0, 255, (size, size, 3), dtype=np.uint8),
         schema.DEPTH: rng.uniform(0.5, 6.0, (size, size, 1)).astype(np.float32),
-        schema.INTRINSICS: np.eye(3, dtype=np.float32),
-        schema.EXTRINSICS: np.eye(3, 4, dtype=np.float32),
+        schema.INTRINSICS: np.eye(3, dtype=np.float32).reshape(-1),
+        schema.EXTRINSICS: np.eye(3, 4, dtype=np.float32).reshape(-1),
         schema.ATTEMPT_POSE: rng.normal(size=9).astype(np.float32),
         schema.ATTEMPT_SUCCESS: np.array([0], dtype=np.int64),
         schema.ATTEMPT_CAUSE: np.array([int(FailureCause.ROTATION)], dtype=np.int64),
-        schema.CANDIDATES: rng.normal(size=(k, 9)).astype(np.float32),
+        schema.CANDIDATES: rng.normal(size=k * 9).astype(np.float32),
         schema.CANDIDATE_SCORES: rng.uniform(size=k).astype(np.float32),
         schema.CANDIDATE_MASK: np.array([1, 1] + [0] * (k - 2), dtype=np.int64),
         schema.CANDIDATE_SOURCE: np.array([int(CandidateSource.PRIVILEGED_NOISE)], dtype=np.int64),
@@ -55,6 +59,7 @@ def _frame(size: int, rng: np.random.Generator) -> dict:
         schema.SCENE_INDEX: np.array([7], dtype=np.int64),
         schema.SCENE_CATEGORY: np.array([0], dtype=np.int64),
         schema.SCENE_SPLIT: np.array([0], dtype=np.int64),
+        schema.SCENE_SEED: np.array([0], dtype=np.int64),
         schema.DISPLACEMENT: np.array([0.02], dtype=np.float32),
         "task": "open the drawer",
     }
@@ -89,7 +94,7 @@ def test_schema_makes_a_lerobot_dataset_that_loads_back(tmp_path):
     np.testing.assert_array_equal(rgb, want[schema.FRONT])  # lossless
     depth = item[schema.DEPTH].permute(1, 2, 0).numpy()
     np.testing.assert_allclose(depth, want[schema.DEPTH], rtol=1e-6)  # metres, lossless
-    np.testing.assert_allclose(item[schema.INTRINSICS].numpy(), np.eye(3))
+    np.testing.assert_allclose(item[schema.INTRINSICS].numpy().reshape(3, 3), np.eye(3))
     np.testing.assert_allclose(item[schema.CANDIDATES].numpy(), want[schema.CANDIDATES], rtol=1e-6)
     assert int(item[schema.ATTEMPT_CAUSE]) == int(FailureCause.ROTATION)
     assert item["task"] == "open the drawer"

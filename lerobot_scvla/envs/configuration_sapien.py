@@ -35,6 +35,8 @@ class SapienArticulatedEnvConfig(SceneFlags, EnvConfig):
         oracle_labels: expose success and cause labels in the observation (``oracle.*``), only for
             labelled oracle ablations. Off by default: labels go to ``info``.
         rollout_log: path of a JSON-lines file the env appends one record per attempt to (off if empty).
+        state_placeholder: add a constant ``observation.state = [0.0]`` for policies that read a state they
+            do not use (LeRobot 0.6.1's ACT; pair with the builders' ``--state_placeholder``).
     """
 
     task: str = "seen"
@@ -43,6 +45,7 @@ class SapienArticulatedEnvConfig(SceneFlags, EnvConfig):
     image_size: int = 224
     oracle_labels: bool = False
     rollout_log: str = ""
+    state_placeholder: bool = False
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
@@ -58,13 +61,15 @@ class SapienArticulatedEnvConfig(SceneFlags, EnvConfig):
             keys.PIXELS_FRONT: PolicyFeature(type=FeatureType.VISUAL, shape=(*size, 3)),
             keys.PIXELS_END_STATE: PolicyFeature(type=FeatureType.VISUAL, shape=(*size, 3)),
             keys.RAW_DEPTH: PolicyFeature(type=FeatureType.VISUAL, shape=(*size, 1)),
-            keys.RAW_INTRINSICS: PolicyFeature(type=FeatureType.STATE, shape=(3, 3)),
-            keys.RAW_EXTRINSICS: PolicyFeature(type=FeatureType.STATE, shape=(3, 4)),
+            keys.RAW_INTRINSICS: PolicyFeature(type=FeatureType.STATE, shape=(9,)),
+            keys.RAW_EXTRINSICS: PolicyFeature(type=FeatureType.STATE, shape=(12,)),
             keys.RAW_ATTEMPT_POSE: PolicyFeature(type=FeatureType.STATE, shape=(POSE_DIM,)),
             keys.RAW_ATTEMPT_INDEX: PolicyFeature(type=FeatureType.STATE, shape=(1,)),
             keys.RAW_ATTEMPT_MAX: PolicyFeature(type=FeatureType.STATE, shape=(1,)),
             keys.RAW_SCENE_INDEX: PolicyFeature(type=FeatureType.STATE, shape=(1,)),
         }
+        if self.state_placeholder:
+            self.features[keys.RAW_STATE_PLACEHOLDER] = PolicyFeature(type=FeatureType.STATE, shape=(1,))
         self.features_map = {
             schema.ACTION: schema.ACTION,
             keys.PIXELS_FRONT: keys.FRONT,
@@ -76,6 +81,7 @@ class SapienArticulatedEnvConfig(SceneFlags, EnvConfig):
             keys.RAW_ATTEMPT_INDEX: keys.ATTEMPT_INDEX,
             keys.RAW_ATTEMPT_MAX: keys.ATTEMPT_MAX,
             keys.RAW_SCENE_INDEX: keys.SCENE_INDEX,
+            keys.RAW_STATE_PLACEHOLDER: keys.STATE_PLACEHOLDER,
         }
 
     @property
@@ -89,6 +95,7 @@ class SapienArticulatedEnvConfig(SceneFlags, EnvConfig):
             "image_size": self.image_size,
             "oracle_labels": self.oracle_labels,
             "rollout_log": self.rollout_log or None,
+            "state_placeholder": self.state_placeholder,
         }
 
     def create_envs(self, n_envs: int, use_async_envs: bool = False) -> dict[str, dict[int, Any]]:

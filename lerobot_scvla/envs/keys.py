@@ -27,6 +27,7 @@ RAW_ATTEMPT_POSE = "attempt.pose"
 RAW_SCENE_INDEX = "scene.index"
 RAW_ORACLE_SUCCESS = "oracle.success"
 RAW_ORACLE_CAUSE = "oracle.cause"
+RAW_STATE_PLACEHOLDER = "agent_pos"
 
 # Keys after lerobot-eval's preprocess_observation (and, for depth, after our env processor step).
 FRONT = schema.FRONT
@@ -41,6 +42,7 @@ ATTEMPT_MAX = "observation.attempt.max"
 SCENE_INDEX = "observation.scene.index"
 ORACLE_SUCCESS = "observation.oracle.success"
 ORACLE_CAUSE = "observation.oracle.cause"
+STATE_PLACEHOLDER = "observation.state"
 
 # info keys.
 INFO_SUCCESS = "is_success"

@@ -45,6 +45,8 @@ class SapienArticulatedEnv(gym.Env):
         image_size: square image size.
         oracle_labels: add ``oracle.success`` / ``oracle.cause`` of the last attempt to the observation.
         rollout_log: append one :class:`~lerobot_scvla.rollout_log.EnvAttemptRecord` per attempt to this file.
+        state_placeholder: add a constant ``agent_pos = [0.0]`` (``observation.state`` after lerobot-eval's
+            renaming) for policies that read a state they do not use (LeRobot 0.6.1's ACT); no information.
     """
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 1}
@@ -59,6 +61,7 @@ class SapienArticulatedEnv(gym.Env):
         image_size: int = 224,
         oracle_labels: bool = False,
         rollout_log: str | None = None,
+        state_placeholder: bool = False,
     ) -> None:
         super().__init__()
         self.category = check_category(category)
@@ -66,6 +69,7 @@ class SapienArticulatedEnv(gym.Env):
         self.split, self.scene_seed = split, seed
         self.max_attempts, self.image_size = max_attempts, image_size
         self.oracle_labels, self.rollout_log = oracle_labels, rollout_log
+        self.state_placeholder = state_placeholder
         self._max_episode_steps = max_attempts  # read by lerobot-eval through env.call
         self.render_mode = "rgb_array"
         self.observation_space = self._make_observation_space()
@@ -92,13 +96,15 @@ class SapienArticulatedEnv(gym.Env):
                 }
             ),
             keys.RAW_DEPTH: spaces.Box(0.0, np.inf, (h, w, 1), np.float32),
-            keys.RAW_INTRINSICS: vec(3, 3),
-            keys.RAW_EXTRINSICS: vec(3, 4),
+            keys.RAW_INTRINSICS: vec(9),
+            keys.RAW_EXTRINSICS: vec(12),
             keys.RAW_ATTEMPT_INDEX: vec(1),
             keys.RAW_ATTEMPT_MAX: vec(1),
             keys.RAW_ATTEMPT_POSE: vec(POSE_DIM),
             keys.RAW_SCENE_INDEX: vec(1),
         }
+        if self.state_placeholder:
+            obs[keys.RAW_STATE_PLACEHOLDER] = vec(1)
         if self.oracle_labels:
             obs[keys.RAW_ORACLE_SUCCESS] = vec(1)
             obs[keys.RAW_ORACLE_CAUSE] = vec(1)
@@ -196,13 +202,15 @@ class SapienArticulatedEnv(gym.Env):
         obs: dict[str, Any] = {
             keys.PIXELS: {keys.PIXELS_FRONT: init.rgb, keys.PIXELS_END_STATE: self._end_rgb},
             keys.RAW_DEPTH: init.depth,
-            keys.RAW_INTRINSICS: init.intrinsics,
-            keys.RAW_EXTRINSICS: init.extrinsics,
+            keys.RAW_INTRINSICS: init.intrinsics.reshape(-1),
+            keys.RAW_EXTRINSICS: init.extrinsics.reshape(-1),
             keys.RAW_ATTEMPT_INDEX: np.array([self._attempt], dtype=np.float32),
             keys.RAW_ATTEMPT_MAX: np.array([self.max_attempts], dtype=np.float32),
             keys.RAW_ATTEMPT_POSE: self._last_pose.copy(),
             keys.RAW_SCENE_INDEX: np.array([self._scene_index], dtype=np.float32),
         }
+        if self.state_placeholder:
+            obs[keys.RAW_STATE_PLACEHOLDER] = np.zeros(1, dtype=np.float32)
         if self.oracle_labels:
             obs[keys.RAW_ORACLE_SUCCESS] = np.array([float(self._last_success)], dtype=np.float32)
             obs[keys.RAW_ORACLE_CAUSE] = np.array([float(self._last_cause)], dtype=np.float32)

@@ -158,15 +158,16 @@ def build_synthetic_dataset(
             schema.FRONT: front,
             schema.END_STATE: end,
             schema.DEPTH: scene.depth[..., None],
-            schema.INTRINSICS: scene.intrinsics.astype(np.float32),
-            schema.EXTRINSICS: extrinsics,
-            schema.CANDIDATES: np.zeros((schema.MAX_CANDIDATES, 9), np.float32),
+            schema.INTRINSICS: scene.intrinsics.astype(np.float32).reshape(-1),
+            schema.EXTRINSICS: extrinsics.reshape(-1),
+            schema.CANDIDATES: np.zeros(schema.MAX_CANDIDATES * 9, np.float32),
             schema.CANDIDATE_SCORES: np.zeros(schema.MAX_CANDIDATES, np.float32),
             schema.CANDIDATE_MASK: np.zeros(schema.MAX_CANDIDATES, np.int64),
             schema.CANDIDATE_SOURCE: np.array([CandidateSource.NONE], np.int64),
             schema.SCENE_INDEX: np.array([scene_index], np.int64),
             schema.SCENE_CATEGORY: np.array([0], np.int64),
             schema.SCENE_SPLIT: np.array([0], np.int64),
+            schema.SCENE_SEED: np.array([0], np.int64),
             "task": scene.task,
         }
 
@@ -203,7 +204,7 @@ def build_synthetic_dataset(
                     schema.ATTEMPT_POSE: bad.astype(np.float32),
                     schema.ATTEMPT_SUCCESS: np.array([0], np.int64),
                     schema.ATTEMPT_CAUSE: np.array([cause], np.int64),
-                    schema.CANDIDATES: padded,
+                    schema.CANDIDATES: padded.reshape(-1),
                     schema.CANDIDATE_SCORES: (np.linspace(1.0, 0.5, schema.MAX_CANDIDATES) * mask).astype(
                         np.float32
                     ),

@@ -78,9 +78,14 @@ def is_scvla_features(features: Mapping[str, Any]) -> bool:
 
 
 def scene_key_of(frame: Mapping[str, Any], seed: int) -> SceneKey | None:
-    """The scene key a frame names (``scene.category`` / ``scene.split`` / ``scene.index``) with ``seed``."""
+    """The scene key a frame names (``scene.category`` / ``scene.split`` / ``scene.index``).
+
+    The frame's own ``scene.seed`` wins; ``seed`` is for datasets built before the schema stored it.
+    """
     if schema.SCENE_INDEX not in frame:
         return None
+    if schema.SCENE_SEED in frame:
+        seed = _int(frame, schema.SCENE_SEED, seed)
     cats, idx = list(ALL_CATEGORIES), _int(frame, schema.SCENE_INDEX, -1)
     cat, split = _int(frame, schema.SCENE_CATEGORY, -1), _int(frame, schema.SCENE_SPLIT, -1)
     if idx < 0 or not 0 <= cat < len(cats) or not 0 <= split < len(SPLITS):

@@ -109,8 +109,9 @@ def test_stored_views_match_the_scene(tiny_dataset, loaded):
     world.load(scene_key(it, tiny_dataset.flags["seed"]))
     obs = world.render()
     assert np.array_equal(np.round(it[schema.FRONT].numpy().transpose(1, 2, 0) * 255), obs.rgb)
-    assert np.allclose(it[schema.INTRINSICS].numpy(), obs.intrinsics)
-    assert np.allclose(it[schema.EXTRINSICS].numpy(), obs.extrinsics)
+    assert np.allclose(it[schema.INTRINSICS].numpy().reshape(3, 3), obs.intrinsics)
+    assert np.allclose(it[schema.EXTRINSICS].numpy().reshape(3, 4), obs.extrinsics)
+    assert int(it[schema.SCENE_SEED]) == tiny_dataset.flags["seed"]
 
 
 def test_build_record_and_card(tiny_dataset):

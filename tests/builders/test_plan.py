@@ -39,7 +39,7 @@ def test_config_rejects_bad_values():
     if missing:  # while some categories have no generator yet
         with pytest.raises(ValueError, match="No procedural generator"):
             BuildDatasetConfig(task=missing[0])
-    with pytest.raises(NotImplementedError, match="procedural"):
+    with pytest.raises(ValueError, match="no PartNet-Mobility object"):
         BuildDatasetConfig(assets="/")
     with pytest.raises(ValueError, match="split"):
         BuildDatasetConfig(split="val")
@@ -192,6 +192,6 @@ def test_conform_frame_follows_the_schema_shapes():
         if k != "observation.state"
     }
     out = conform_frame(frame, features)
-    assert out["observation.camera.intrinsics"].shape == (3, 3)
-    assert out["observation.expert.candidates"].shape == (MAX_CANDIDATES, 9)
+    assert out["observation.camera.intrinsics"].shape == (9,)
+    assert out["observation.expert.candidates"].shape == (MAX_CANDIDATES * 9,)
     assert out["observation.state"].tolist() == [0.0]

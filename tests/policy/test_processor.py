@@ -37,7 +37,9 @@ def test_action_attempt_and_candidates_share_the_action_statistics(small_policy,
         out[steps.ATTEMPT_POSE_NORMALIZED].numpy(), _minmax(dataset, raw[schema.ATTEMPT_POSE]), atol=1e-5
     )
     np.testing.assert_allclose(
-        out[steps.CANDIDATES_NORMALIZED].numpy(), _minmax(dataset, raw[schema.CANDIDATES]), atol=1e-5
+        out[steps.CANDIDATES_NORMALIZED].numpy(),
+        _minmax(dataset, raw[schema.CANDIDATES].reshape(len(idx), -1, 9)),
+        atol=1e-5,
     )
     # The affine map the policy uses for its own poses (expert candidates) is the normalizer's.
     affine = raw["action"].numpy() * out[steps.POSE_SCALE].numpy() + out[steps.POSE_OFFSET].numpy()

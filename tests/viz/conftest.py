@@ -92,8 +92,8 @@ def rollout_logs(tmp_path_factory, render_device) -> RolloutLogs:
         candidates,
         scores,
         [float(i["displacement"]) for i in infos],
-        np.asarray(obs["camera.intrinsics"], dtype=np.float64),
-        np.asarray(obs["camera.extrinsics"], dtype=np.float64),
+        np.asarray(obs["camera.intrinsics"], dtype=np.float64).reshape(3, 3),
+        np.asarray(obs["camera.extrinsics"], dtype=np.float64).reshape(3, 4),
         obs["pixels"]["front"].copy(),
         [s[0]["pixels"]["end_state"].copy() for s in steps],
     )
@@ -111,7 +111,7 @@ def _pad(poses: np.ndarray, k: int = schema.MAX_CANDIDATES) -> tuple[np.ndarray,
     mask = np.zeros(k, dtype=np.int64)
     out[: len(poses)] = poses
     mask[: len(poses)] = 1
-    return out, mask
+    return out.reshape(-1), mask  # the schema stores candidates flat
 
 
 @pytest.fixture(scope="session")
@@ -139,12 +139,13 @@ def scvla_dataset(tmp_path_factory, render_device) -> ScvlaDataset:
     common = {
         schema.FRONT: obs.rgb,
         schema.DEPTH: obs.depth,
-        schema.INTRINSICS: obs.intrinsics,
-        schema.EXTRINSICS: obs.extrinsics,
+        schema.INTRINSICS: obs.intrinsics.reshape(-1),
+        schema.EXTRINSICS: obs.extrinsics.reshape(-1),
         schema.ACTION: good.astype(np.float32),
         schema.SCENE_INDEX: np.array([1]),
         schema.SCENE_CATEGORY: np.array([list(ALL_CATEGORIES).index(CATEGORY)]),
         schema.SCENE_SPLIT: np.array([0]),
+        schema.SCENE_SEED: np.array([0]),
         "task": spec.task,
     }
     failure = {

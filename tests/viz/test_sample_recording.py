@@ -31,7 +31,7 @@ def failure_rrd(scvla_dataset, tmp_path_factory):
 def test_attempt_and_action_arrows_at_their_contact_points(failure_rrd, scvla_dataset):
     rrd, _, _ = failure_rrd
     frame = scvla_dataset.frames[0]
-    ext = frame[schema.EXTRINSICS]
+    ext = frame[schema.EXTRINSICS].reshape(3, 4)
     for name, key, colours in (
         ("attempt_0", schema.ATTEMPT_POSE, (style.FAILURE, style.FAST)),
         ("action", schema.ACTION, (style.SUCCESS, style.ACTION)),
@@ -55,17 +55,17 @@ def test_images_depth_cloud_candidates_and_affordance(failure_rrd, scvla_dataset
     end = np.asarray(rrd[paths.END_STATE, "Image:buffer"].at(T, 0)[0], dtype=np.uint8).reshape(SIZE, SIZE, 3)
     np.testing.assert_array_equal(end, frame[schema.END_STATE])
     k = rrd[paths.FRONT, "Pinhole:image_from_camera"].array(T, 0)[0]
-    np.testing.assert_allclose(k, np.asarray(frame[schema.INTRINSICS]).T.reshape(-1), atol=1e-5)
+    np.testing.assert_allclose(k, np.asarray(frame[schema.INTRINSICS]).reshape(3, 3).T.reshape(-1), atol=1e-5)
     assert rrd.archetypes(f"/{paths.DEPTH}") == {"Pinhole", "DepthImage"}
     pts, valid = depth_to_points(frame[schema.DEPTH], frame[schema.INTRINSICS])
     cloud = rrd[paths.CLOUD, "Points3D:positions"].array(T, 0)
     assert len(cloud) == int(valid.sum())
-    cam_pts = (
-        cloud @ np.asarray(frame[schema.EXTRINSICS])[:, :3].T + np.asarray(frame[schema.EXTRINSICS])[:, 3]
-    )
+    ext = np.asarray(frame[schema.EXTRINSICS]).reshape(3, 4)
+    cam_pts = cloud @ ext[:, :3].T + ext[:, 3]
     np.testing.assert_allclose(cam_pts, pts[valid], atol=1e-4)  # the cloud is the depth under the pinhole
     cand = f"{paths.CANDIDATES}/privileged_noise"
-    want = camera_to_world(orthonormalize(frame[schema.CANDIDATES][:3]), frame[schema.EXTRINSICS])[:, 0:3]
+    cands = frame[schema.CANDIDATES].reshape(-1, 9)[:3]
+    want = camera_to_world(orthonormalize(cands), frame[schema.EXTRINSICS].reshape(3, 4))[:, 0:3]
     np.testing.assert_allclose(rrd[cand, "Arrows3D:origins"].array(T, 0), want, atol=1e-4)
     assert rrd[cand, "Arrows3D:labels"].at(T, 0) == [
         "privileged_noise #0: 0.90",
@@ -94,8 +94,13 @@ def test_success_sample_has_no_separate_action(scvla_dataset, tmp_path):
 def test_wrong_seed_leaves_the_affordance_unknown(scvla_dataset):
     from lerobot_scvla.viz.log_sample import sample_view
 
-    view = sample_view(scvla_dataset.frames[0], seed=7)
+    frame = dict(scvla_dataset.frames[0])
+    wrong = {**frame, schema.SCENE_SEED: np.array([7])}  # the frame's own scene.seed wins over the argument
+    view = sample_view(wrong, seed=0)
     assert view.affordance is None and any("does not regenerate" in n for n in view.notes)
+    legacy = {k: v for k, v in frame.items() if k != schema.SCENE_SEED}  # datasets before scene.seed
+    assert sample_view(legacy, seed=7).affordance is None
+    assert sample_view(legacy, seed=0).affordance is not None
     heat = np.linspace(0, 1, SIZE * SIZE).reshape(SIZE, SIZE)
     assert sample_view(scvla_dataset.frames[0], seed=None, heatmap=heat).heatmap.shape == (SIZE, SIZE)
 
