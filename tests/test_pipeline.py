@@ -2,6 +2,7 @@
 
 import json
 import subprocess
+from pathlib import Path
 
 import pytest
 
@@ -11,12 +12,24 @@ from tests.conftest import venv_command
 
 def test_stages_are_registered_in_order():
     names = [s.name for s in registered_stages()]
-    assert names[:3] == ["doctor", "render", "oracle"]
+    assert names == ["doctor", "render", "oracle", "build", "train", "evaluate", "visualize"]
 
 
 def test_unknown_stage_is_an_error(tmp_path):
     with pytest.raises(ValueError, match="Unknown stage"):
         run_stages(object(), ["nope"], RunContext(tmp_path))
+
+
+def test_later_stages_name_what_they_need(tmp_path):
+    from lerobot_scvla.pipeline.stages import evaluate, train, visualize
+
+    ctx = RunContext(tmp_path)
+    with pytest.raises(RuntimeError, match="build stage"):
+        train.run(train.TrainStageConfig(), ctx)
+    with pytest.raises(RuntimeError, match="build and train"):
+        evaluate.run(evaluate.EvaluateStageConfig(), ctx)
+    with pytest.raises(RuntimeError, match="fast \\+ slow rollout log"):
+        visualize.run(visualize.VisualizeStageConfig(), ctx)
 
 
 @pytest.mark.slow
@@ -28,11 +41,24 @@ def test_demo_runs_its_stages(tmp_path, render_device):
         f"--output_dir={tmp_path}",
         "--render.image_size=64",
         "--oracle.scenes=3",
+        "--build.task=Box,Laptop",
+        "--build.num_success=8",
+        "--build.num_failure=4",
+        "--build.corrections_per_failure=1",
+        "--build.image_size=48",
+        "--build.test_scenes=2",
+        "--build.test_num_success=2",
+        "--build.test_num_failure=1",
+        "--train.steps=12",
+        "--train.constant_steps=6",
+        "--train.act_steps=4",
+        "--train.batch_size=4",
+        "--evaluate.max_corrections=1",
     ]
-    out = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-    assert out.returncode == 0, out.stdout[-2000:] + out.stderr[-3000:]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=1500)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert set(summary) >= {"doctor", "render", "oracle"}
+    assert set(summary) == {"doctor", "render", "oracle", "build", "train", "evaluate", "visualize"}
     from PIL import Image
 
     n = len(PROCEDURAL_CATEGORIES)
@@ -40,3 +66,22 @@ def test_demo_runs_its_stages(tmp_path, render_device):
     assert Image.open(tmp_path / "render" / "scenes.png").size == (64 * cols, rows * (14 + 128))
     assert summary["render"]["min_rgb_std"] > 5
     assert summary["oracle"]["min_success"] >= 0.9
+
+    # build -> train -> evaluate -> visualize: every policy trained by lerobot-train, scored by lerobot-eval.
+    assert summary["build"]["train_frames"] == 8 + 4 and set(summary["build"]["categories"]) == {
+        "Laptop",
+        "Box",
+    }
+    for name in ("scvla", "constant", "act"):
+        assert (Path(summary["train"][name]["checkpoint"]) / "model.safetensors").is_file()
+    runs = {k: v for k, v in summary["evaluate"].items() if isinstance(v, dict) and "success" in v}
+    assert set(runs) == {"constant pose", "ACT (LeRobot)", "SC-VLA fast", "SC-VLA fast+slow x1"}
+    for name, run in runs.items():
+        assert run["n_episodes"] == 4 and set(run["per_category"]) == {"Laptop", "Box"}, name
+        assert 0.0 <= run["success"] <= 1.0
+    assert runs["SC-VLA fast"]["attempts_per_episode"] == 1.0
+    assert 1.0 <= runs["SC-VLA fast+slow x1"]["attempts_per_episode"] <= 2.0
+    assert "SC-VLA fast" in out.stdout and "constant pose" in out.stdout  # the table is printed
+    rrd = Path(summary["visualize"]["rrd"])
+    assert rrd.stat().st_size > 10_000 and Path(summary["visualize"]["png"]).is_file()
+    assert f"rerun {rrd}" in out.stdout

@@ -1,7 +1,10 @@
 """``scvla-demo``: the main job, on the embedded default (procedural SAPIEN objects, tiny model, CPU).
 
-It runs the longest chain of stages that exists, in order; every size is a flag, e.g.
-``scvla-demo --output_dir=outputs/demo --render.image_size=128`` or ``--stages='[doctor,render]'``.
+It runs the longest chain of stages that exists, in order: doctor -> render -> oracle -> build (a small train
+split) -> train (SC-VLA, the constant pose, LeRobot's ACT) -> evaluate (lerobot-eval on held-out test scenes:
+fast, fast + slow and the baselines) -> visualize (a Rerun recording of one episode). Every size is a flag,
+e.g. ``scvla-demo --output_dir=outputs/demo --build.num_success=200 --train.steps=800`` or
+``--stages='[doctor,render]'``.
 """
 
 import sys
@@ -11,9 +14,13 @@ from pathlib import Path
 import draccus
 
 from lerobot_scvla.pipeline.stage import RunContext, registered_stages, run_stages
+from lerobot_scvla.pipeline.stages.build import BuildStageConfig
 from lerobot_scvla.pipeline.stages.doctor import DoctorStageConfig
+from lerobot_scvla.pipeline.stages.evaluate import EvaluateStageConfig
 from lerobot_scvla.pipeline.stages.oracle import OracleStageConfig
 from lerobot_scvla.pipeline.stages.render import RenderStageConfig
+from lerobot_scvla.pipeline.stages.train import TrainStageConfig
+from lerobot_scvla.pipeline.stages.visualize import VisualizeStageConfig
 
 
 @dataclass
@@ -30,6 +37,10 @@ class DemoConfig:
     doctor: DoctorStageConfig = field(default_factory=DoctorStageConfig)
     render: RenderStageConfig = field(default_factory=RenderStageConfig)
     oracle: OracleStageConfig = field(default_factory=OracleStageConfig)
+    build: BuildStageConfig = field(default_factory=BuildStageConfig)
+    train: TrainStageConfig = field(default_factory=TrainStageConfig)
+    evaluate: EvaluateStageConfig = field(default_factory=EvaluateStageConfig)
+    visualize: VisualizeStageConfig = field(default_factory=VisualizeStageConfig)
 
 
 @draccus.wrap()

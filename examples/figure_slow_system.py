@@ -1,0 +1,208 @@
+r"""The slow system's figures (paper Section 4.3 / Table 1), at a stated scale, for one SC-VLA checkpoint.
+
+Prints, and writes as JSON with ``--output_json``:
+
+1. detection and cause accuracy per cause on held-out failures (and detection on held-out successes) of
+   a test-split dataset from ``scvla-build-dataset --split=test`` (paper: detection position 0.98, rotation
+   0.89, both 0.84);
+2. with ``lerobot-eval`` on seen and unseen categories: Fast, Fast+Slow (success after 1, 2, 3, 5 corrections,
+   read from one run of ``--policy.max_corrections=5``), and the fair baseline Fast x(n+1) (the fast system
+   sampled again with the same attempt budget, ``--policy.slow_system=fast_resample``), optionally the
+   oracle-gated ablation (``--oracle_gated``);
+3. expert calls per episode: the adaptive slow system (only the experts the cause calls for) against always
+   asking both (``--policy.expert_selection=both``);
+4. time per decision: the slow system's per correction beside the fast system's per pose.
+
+Example (the demo's checkpoint and its held-out test split)::
+
+    python examples/figure_slow_system.py \\
+        --checkpoint=outputs/demo/train/scvla/checkpoints/last/pretrained_model \\
+        --test_root=outputs/demo/build/test --test_repo_id=local/scvla_demo_test --episodes=10
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from collections import Counter, defaultdict
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lerobot_scvla.eval_runner import EnvFlags, EvalResult, format_table, run_lerobot_eval
+from lerobot_scvla.rollout_log import EnvAttemptRecord, PolicyAttemptRecord, read_records
+from lerobot_scvla.schema import ANSWERED_CAUSES, FailureCause
+
+CORRECTION_COUNTS = (1, 2, 3, 5)
+
+
+def detection_accuracy(checkpoint: Path, root: Path, repo_id: str, limit: int) -> dict[str, Any]:
+    """Detection (yes / no) and cause accuracy of the checkpoint on a held-out dataset, per true cause."""
+    import torch
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    from lerobot.policies.factory import make_pre_post_processors
+
+    from lerobot_scvla import schema
+    from lerobot_scvla.policy.modeling_scvla import SCVLAPolicy
+
+    policy = SCVLAPolicy.from_pretrained(checkpoint)
+    policy.eval()
+    pre, _ = make_pre_post_processors(policy.config, pretrained_path=str(checkpoint))
+    ds = LeRobotDataset(repo_id, root=root, depth_output_unit="m")
+    seen_failures: set[int] = set()
+    detect = Counter()
+    detect_n = Counter()
+    cause_right = Counter()
+    cause_n = Counter()
+    for i in range(len(ds)):
+        item = ds[i]
+        fid = int(item[schema.FAILURE_ID])
+        if fid >= 0:
+            if fid in seen_failures:
+                continue
+            seen_failures.add(fid)
+        truth = FailureCause(int(item[schema.ATTEMPT_CAUSE]))
+        key = truth.word
+        if detect_n[key] >= limit:
+            continue
+        batch = pre(torch.utils.data.default_collate([item]))
+        obs = policy.slow_observation(batch, 0, attempt=1)
+        policy.slow_system.begin()
+        with policy.inference_weights():
+            done = policy.slow_system.detect(obs, obs.executed_pose)
+            detect_n[key] += 1
+            detect[key] += int(done == (truth is FailureCause.NONE))
+            if truth in ANSWERED_CAUSES:
+                answer = policy.slow_system.cause(obs, obs.executed_pose)
+                cause_n[key] += 1
+                cause_right[key] += int(answer is truth)
+    return {
+        "detection": {k: round(detect[k] / n, 3) for k, n in detect_n.items()},
+        "detection_n": dict(detect_n),
+        "cause": {k: round(cause_right[k] / n, 3) for k, n in cause_n.items()},
+        "cause_n": dict(cause_n),
+    }
+
+
+def success_by_corrections(env_log: Path, counts: tuple[int, ...] = CORRECTION_COUNTS) -> dict[int, float]:
+    """Success within ``k`` corrections (attempt index ``<= k``), from one env rollout log."""
+    first_success: dict[tuple[str, int], int | None] = {}
+    for r in read_records(env_log):
+        if not isinstance(r, EnvAttemptRecord):
+            continue
+        key = (r.category, r.scene_index)
+        first_success.setdefault(key, None)
+        if r.success and first_success[key] is None:
+            first_success[key] = r.attempt
+    n = max(1, len(first_success))
+    return {
+        k: round(sum(1 for a in first_success.values() if a is not None and a <= k) / n, 4)
+        for k in (0, *counts)
+    }
+
+
+def policy_log_figures(policy_log: Path) -> dict[str, Any]:
+    """Expert calls per episode and decision times by system, from the policy's rollout log."""
+    calls: Counter[tuple[int, int]] = Counter()
+    episodes: set[tuple[int, int]] = set()
+    times: dict[str, list[float]] = defaultdict(list)
+    episode = -1
+    for r in read_records(policy_log):
+        if not isinstance(r, PolicyAttemptRecord):
+            continue
+        if r.attempt == 0:
+            episode += 1
+        key = (episode, r.scene_index)
+        episodes.add(key)
+        calls[key] += len(r.expert_calls)
+        times[r.system].append(r.seconds)
+    return {
+        "expert_calls_per_episode": round(sum(calls.values()) / max(1, len(episodes)), 3),
+        "ms_per_decision": {k: round(1000 * float(np.mean(v)), 1) for k, v in times.items() if v},
+    }
+
+
+def main(argv: list[str] | None = None) -> dict[str, Any]:
+    """Runs every figure and returns them."""
+    parser = argparse.ArgumentParser(
+        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter
+    )
+    parser.add_argument("--checkpoint", type=Path, required=True, help="an SC-VLA pretrained_model folder")
+    parser.add_argument(
+        "--test_root", type=Path, default=None, help="a test-split dataset (detection figures)"
+    )
+    parser.add_argument("--test_repo_id", default="local/scvla_test")
+    parser.add_argument("--detection_limit", type=int, default=200, help="frames per cause for detection")
+    parser.add_argument("--seen", default="StorageFurniture,Refrigerator,Microwave,Laptop,Box,TrashCan")
+    parser.add_argument("--unseen", default="unseen")
+    parser.add_argument("--episodes", type=int, default=10, help="test scenes per category")
+    parser.add_argument("--image_size", type=int, default=96)
+    parser.add_argument("--expert", default="depth")
+    parser.add_argument("--fast_resample_corrections", type=int, default=3)
+    parser.add_argument("--oracle_gated", action="store_true", help="also run the oracle-gated ablation")
+    parser.add_argument("--work_dir", type=Path, default=Path("outputs/figure_slow_system"))
+    parser.add_argument("--output_json", type=Path, default=None)
+    args = parser.parse_args(argv)
+
+    results: dict[str, Any] = {"checkpoint": str(args.checkpoint), "episodes_per_category": args.episodes}
+    if args.test_root is not None:
+        results["held_out"] = detection_accuracy(
+            args.checkpoint, args.test_root, args.test_repo_id, args.detection_limit
+        )
+        print("held-out detection accuracy by true cause:", results["held_out"]["detection"])
+        print("held-out cause accuracy:", results["held_out"]["cause"])
+    work = args.work_dir
+    work.mkdir(parents=True, exist_ok=True)
+    base = [f"--policy.path={args.checkpoint}", "--policy.device=cpu", f"--policy.expert={args.expert}"]
+    n_max = max(CORRECTION_COUNTS)
+    for split_name, task in (("seen", args.seen), ("unseen", args.unseen)):
+        env1 = EnvFlags(task=task, max_attempts=1, image_size=args.image_size)
+        env_slow = EnvFlags(task=task, max_attempts=n_max + 1, image_size=args.image_size)
+        n_fr = args.fast_resample_corrections
+        env_fr = EnvFlags(task=task, max_attempts=n_fr + 1, image_size=args.image_size)
+        runs: list[EvalResult] = []
+        fast = [*base, "--policy.max_corrections=0"]
+        runs.append(run_lerobot_eval("Fast", fast, env1, args.episodes, work / f"{split_name}_fast"))
+        log = work / f"{split_name}_slow_policy.jsonl"
+        log.unlink(missing_ok=True)
+        slow = run_lerobot_eval(
+            f"Fast+Slow x{n_max}",
+            [*base, f"--policy.max_corrections={n_max}", f"--policy.rollout_log={log}"],
+            env_slow, args.episodes, work / f"{split_name}_slow",
+        )  # fmt: skip
+        slow.extra.update(policy_log_figures(log))
+        slow.extra["success_within_corrections"] = success_by_corrections(slow.env_log)
+        runs.append(slow)
+        runs.append(
+            run_lerobot_eval(
+                f"Fast x{n_fr + 1}",
+                [*base, "--policy.slow_system=fast_resample", f"--policy.max_corrections={n_fr}"],
+                env_fr, args.episodes, work / f"{split_name}_fast_resample",
+            )
+        )  # fmt: skip
+        if args.oracle_gated:
+            env_or = EnvFlags(
+                task=task, max_attempts=n_max + 1, image_size=args.image_size, oracle_labels=True
+            )
+            runs.append(
+                run_lerobot_eval(
+                    f"Fast+Slow x{n_max} (oracle-gated)",
+                    [*base, "--policy.slow_system=oracle_gated", f"--policy.max_corrections={n_max}"],
+                    env_or, args.episodes, work / f"{split_name}_oracle_gated",
+                )
+            )  # fmt: skip
+        print(f"\n{split_name} ({task}), {args.episodes} test scenes per category")
+        print(format_table(runs))
+        print("Fast+Slow success within k corrections:", slow.extra["success_within_corrections"])
+        print(f"expert calls per episode: {slow.extra['expert_calls_per_episode']}; "
+              f"ms per decision: {slow.extra['ms_per_decision']}")  # fmt: skip
+        results[split_name] = {r.name: r.summary() for r in runs}
+    if args.output_json:
+        args.output_json.write_text(json.dumps(results, indent=2))
+    return results
+
+
+if __name__ == "__main__":
+    main(sys.argv[1:])

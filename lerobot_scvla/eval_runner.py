@@ -1,0 +1,206 @@
+"""Running ``lerobot-eval`` on the ``sapien_articulated`` env and reading its results back.
+
+The main job and the figure scripts evaluate every policy the same way a user does: LeRobot's own
+``lerobot-eval`` in a subprocess (plugin discovery, draccus parsing, LeRobot's rollout loop and success
+accounting), with our env's flags. :func:`run_lerobot_eval` returns the success rate per category from
+``eval_info.json`` and the attempts the env logged (``--env.rollout_log``).
+"""
+
+from __future__ import annotations
+
+import json
+import shutil
+import subprocess
+import sys
+import time
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from lerobot_scvla.policy.train import offline_env
+
+
+def lerobot_eval_executable() -> str:
+    """``lerobot-eval`` beside this Python (the venv's ``bin``), else on ``PATH``.
+
+    Raises:
+        FileNotFoundError: if it is not installed.
+    """
+    candidate = Path(sys.executable).parent / "lerobot-eval"
+    if candidate.exists():
+        return str(candidate)
+    found = shutil.which("lerobot-eval")
+    if not found:
+        raise FileNotFoundError("lerobot-eval is not installed (pip install lerobot).")
+    return found
+
+
+@dataclass(frozen=True)
+class EnvFlags:
+    """The ``--env.*`` flags of an evaluation.
+
+    Attributes:
+        task: ``seen`` | ``unseen`` | ``all`` | categories (comma-separated).
+        split: the scenes' split (``test`` for held-out shapes).
+        seed: the scene salt (``--env.seed``); ``lerobot-eval --seed`` picks the scene indices.
+        max_attempts: attempts per episode: 1 = the fast system alone, n + 1 = n slow-system corrections.
+        image_size: rendered image size.
+        assets: ``procedural`` or a PartNet-Mobility folder.
+        state_placeholder: add ``observation.state`` for policies that read one (LeRobot's ACT).
+        oracle_labels: expose the env's labels (labelled oracle ablations only).
+    """
+
+    task: str = "seen"
+    split: str = "test"
+    seed: int = 0
+    max_attempts: int = 1
+    image_size: int = 128
+    assets: str = "procedural"
+    state_placeholder: bool = False
+    oracle_labels: bool = False
+
+    def args(self) -> list[str]:
+        """The flags as ``lerobot-eval`` arguments."""
+        return [
+            "--env.type=sapien_articulated",
+            f"--env.task={self.task}",
+            f"--env.split={self.split}",
+            f"--env.seed={self.seed}",
+            f"--env.max_attempts={self.max_attempts}",
+            f"--env.image_size={self.image_size}",
+            f"--env.assets={self.assets}",
+            f"--env.state_placeholder={str(self.state_placeholder).lower()}",
+            f"--env.oracle_labels={str(self.oracle_labels).lower()}",
+        ]
+
+
+@dataclass
+class EvalResult:
+    """One ``lerobot-eval`` run.
+
+    Attributes:
+        name: a label for tables (``fast``, ``constant``, ``act`` ...).
+        command: the command line.
+        output_dir: LeRobot's output folder (``eval_info.json``).
+        env_log: the env's rollout log.
+        per_category: success rate (0–1) by category.
+        n_episodes: episodes evaluated in all.
+        success: overall success rate (0–1).
+        attempts: attempts the env executed in all (from the rollout log).
+        seconds: wall time of the run (start-up included).
+        extra: anything else the caller wants in the summary.
+    """
+
+    name: str
+    command: list[str]
+    output_dir: Path
+    env_log: Path
+    per_category: dict[str, float]
+    n_episodes: int
+    success: float
+    attempts: int
+    seconds: float
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    def summary(self) -> dict[str, Any]:
+        """The figures, JSON-ready."""
+        return {
+            "success": round(self.success, 4),
+            "n_episodes": self.n_episodes,
+            "attempts_per_episode": round(self.attempts / max(1, self.n_episodes), 3),
+            "per_category": {k: round(v, 4) for k, v in self.per_category.items()},
+            "seconds": round(self.seconds, 1),
+            "env_log": str(self.env_log),
+            **self.extra,
+        }
+
+
+def eval_command(
+    policy_args: Sequence[str],
+    env: EnvFlags,
+    n_episodes: int,
+    output_dir: str | Path,
+    env_log: str | Path,
+    seed: int = 0,
+    batch_size: int = 1,
+) -> list[str]:
+    """The ``lerobot-eval`` command line (synchronous envs; one SAPIEN scene per process)."""
+    return [
+        lerobot_eval_executable(),
+        *policy_args,
+        *env.args(),
+        f"--env.rollout_log={env_log}",
+        f"--eval.n_episodes={n_episodes}",
+        f"--eval.batch_size={batch_size}",
+        "--eval.use_async_envs=false",
+        f"--seed={seed}",
+        f"--output_dir={output_dir}",
+    ]
+
+
+def read_eval_info(output_dir: str | Path) -> tuple[dict[str, float], int, float]:
+    """``(success by category, episodes, overall success)`` from LeRobot's ``eval_info.json``."""
+    info = json.loads((Path(output_dir) / "eval_info.json").read_text())
+    per_category = {g: float(v["pc_success"]) / 100.0 for g, v in info["per_group"].items()}
+    overall = info["overall"]
+    return per_category, int(overall["n_episodes"]), float(overall["pc_success"]) / 100.0
+
+
+def run_lerobot_eval(
+    name: str,
+    policy_args: Sequence[str],
+    env: EnvFlags,
+    n_episodes: int,
+    output_dir: str | Path,
+    seed: int = 0,
+    batch_size: int = 1,
+    timeout: float | None = None,
+) -> EvalResult:
+    """Runs ``lerobot-eval`` and reads its results.
+
+    Args:
+        name: the label of this run.
+        policy_args: ``--policy.*`` flags (``--policy.path=...`` or ``--policy.type=...``).
+        env: the env flags.
+        n_episodes: episodes per category.
+        output_dir: LeRobot's output folder (must not exist); the env log goes beside it.
+        seed: ``lerobot-eval --seed`` (episode ``i`` of a category is its test scene ``seed + i``).
+        batch_size: parallel envs (SC-VLA's slow system wants 1).
+        timeout: seconds before the run is killed.
+
+    Raises:
+        RuntimeError: with the log's tail when ``lerobot-eval`` fails.
+    """
+    from lerobot_scvla.rollout_log import EnvAttemptRecord, read_records
+
+    output_dir = Path(output_dir)
+    env_log = output_dir.with_name(output_dir.name + "_env.jsonl")
+    env_log.unlink(missing_ok=True)
+    cmd = eval_command(policy_args, env, n_episodes, output_dir, env_log, seed, batch_size)
+    start = time.time()
+    proc = subprocess.run(
+        cmd, capture_output=True, text=True, env=offline_env(), timeout=timeout, check=False
+    )
+    seconds = time.time() - start
+    if proc.returncode != 0 or not (output_dir / "eval_info.json").is_file():
+        log = proc.stdout + proc.stderr
+        raise RuntimeError(f"lerobot-eval failed (exit {proc.returncode}): {' '.join(cmd)}\n{log[-4000:]}")
+    per_category, episodes, success = read_eval_info(output_dir)
+    attempts = sum(
+        1 for r in read_records(env_log) if isinstance(r, EnvAttemptRecord) and not r.stopped
+    ) if env_log.is_file() else 0  # fmt: skip
+    return EvalResult(name, cmd, output_dir, env_log, per_category, episodes, success, attempts, seconds)
+
+
+def format_table(results: Sequence[EvalResult]) -> str:
+    """A plain-text table: one row per run, success overall and per category."""
+    categories = sorted({c for r in results for c in r.per_category})
+    head = f"{'policy':<22}{'success':>9}{'attempts/ep':>13}  " + " ".join(
+        f"{c[:10]:>10}" for c in categories
+    )
+    rows = [head]
+    for r in results:
+        per = " ".join(f"{r.per_category.get(c, float('nan')):>10.0%}" for c in categories)
+        rows.append(f"{r.name:<22}{r.success:>9.1%}{r.attempts / max(1, r.n_episodes):>13.2f}  {per}")
+    return "\n".join(rows)

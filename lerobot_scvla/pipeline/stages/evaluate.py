@@ -1,0 +1,86 @@
+"""Stage ``evaluate``: lerobot-eval on held-out test scenes: constant pose, ACT, SC-VLA fast, fast + slow."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+from lerobot_scvla.pipeline.stage import RunContext, stage
+
+
+@dataclass
+class EvaluateStageConfig:
+    """Flags of the evaluate stage.
+
+    Attributes:
+        max_corrections: slow-system corrections per episode in the fast + slow run (the env then allows
+            ``max_corrections + 1`` attempts); 0 = skip that run.
+        expert: the slow system's candidate generator (``--policy.expert``; ``learned`` needs
+            ``expert_path``, a ``scvla-train-position-expert`` output).
+        expert_path: the learned experts' folder.
+        correct_with: ``candidate`` (the expert's candidate is sent as it is) or ``model`` (the correction
+            prompt). At the demo's scale the correction prompt is undertrained and the candidate does better
+            (docs/evaluation.md), hence the default.
+        image_size: the env's image size (default: the build stage's).
+    """
+
+    max_corrections: int = 3
+    expert: str = "depth"
+    expert_path: str = ""
+    correct_with: str = "candidate"
+    image_size: int | None = None
+
+
+@stage("evaluate", order=60)
+def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
+    """Evaluate every trained policy with lerobot-eval on the test scenes and print success side by side."""
+    from lerobot_scvla.eval_runner import EnvFlags, format_table, run_lerobot_eval
+
+    build, train = ctx.results.get("build"), ctx.results.get("train")
+    if not build or not train:
+        raise RuntimeError("The evaluate stage needs the build and train stages: run them in the same job.")
+    here = ctx.stage_dir("evaluate")
+    size = cfg.image_size or build["image_size"]
+    fast = EnvFlags(
+        task=",".join(build["categories"]),
+        split="test",
+        seed=build["seed"],
+        max_attempts=1,
+        image_size=size,
+        state_placeholder=True,
+    )
+    n = build["test_scenes"]
+    runs: list[tuple[str, list[str], EnvFlags]] = []
+    if "constant" in train:
+        runs.append(("constant pose", [f"--policy.path={train['constant']['checkpoint']}"], fast))
+    if "act" in train:
+        runs.append(("ACT (LeRobot)", [f"--policy.path={train['act']['checkpoint']}"], fast))
+    if "scvla" in train:
+        ckpt = train["scvla"]["checkpoint"]
+        runs.append(("SC-VLA fast", [f"--policy.path={ckpt}", "--policy.max_corrections=0"], fast))
+        if cfg.max_corrections > 0:
+            slow_env = EnvFlags(**{**fast.__dict__, "max_attempts": cfg.max_corrections + 1})
+            runs.append((
+                f"SC-VLA fast+slow x{cfg.max_corrections}",
+                [f"--policy.path={ckpt}", f"--policy.max_corrections={cfg.max_corrections}",
+                 f"--policy.expert={cfg.expert}", f"--policy.correct_with={cfg.correct_with}",
+                 *([f"--policy.expert_path={cfg.expert_path}"] if cfg.expert_path else []),
+                 f"--policy.rollout_log={here / 'fast_slow_policy.jsonl'}"],
+                slow_env,
+            ))  # fmt: skip
+    results = []
+    for name, policy_args, env in runs:
+        slug = name.split(" (")[0].lower().replace(" ", "_").replace("+", "_")
+        result = run_lerobot_eval(name, [*policy_args, "--policy.device=cpu"], env, n, here / slug)
+        print(f"  {name:<28} {result.success:6.1%} of {result.n_episodes} episodes ({result.seconds:.0f} s)")
+        results.append(result)
+    table = format_table(results)
+    (here / "table.txt").write_text(table + "\n")
+    print(table)
+    out: dict[str, Any] = {r.name: r.summary() for r in results}
+    slow = [r for r in results if r.name.startswith("SC-VLA fast+slow")]
+    if slow:
+        out["fast_slow_env_log"] = str(slow[0].env_log)
+        out["fast_slow_policy_log"] = str(here / "fast_slow_policy.jsonl")
+        out["image_size"] = size
+    return out

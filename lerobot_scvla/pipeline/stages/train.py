@@ -1,0 +1,102 @@
+"""Stage ``train``: the default SC-VLA, the constant-pose baseline and LeRobot's ACT, with lerobot-train."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from lerobot_scvla.pipeline.stage import RunContext, stage
+
+ACT_CONFIG = Path(__file__).resolve().parents[3] / "policy_configs" / "act_scvla.json"
+"""Our ACT config (RGB only, ``chunk_size=1``, no download), in the repository's ``policy_configs/``."""
+
+
+@dataclass
+class TrainStageConfig:
+    """Flags of the train stage.
+
+    Attributes:
+        steps: SC-VLA optimizer steps (the default tiny backbone).
+        batch_size: frames per step (all policies).
+        constant_steps: steps of the constant-pose baseline (one 9-float parameter; converges fast).
+        act_steps: steps of LeRobot's ACT on the same data (0 = skip ACT).
+        scvla_args: more ``--policy.*`` flags for SC-VLA, e.g. ``["--policy.lm_layers=2"]``.
+    """
+
+    steps: int = 400
+    batch_size: int = 8
+    constant_steps: int = 150
+    act_steps: int = 400
+    scvla_args: list[str] | None = None
+
+
+def _act_command(root: str, repo_id: str, out: Path, steps: int, batch_size: int) -> list[str]:
+    from lerobot_scvla.policy.train import lerobot_train_executable
+
+    if not ACT_CONFIG.is_file():
+        raise FileNotFoundError(
+            f"{ACT_CONFIG} is missing: the ACT baseline's config ships in the repository's policy_configs/ "
+            "(run the demo from a clone), or pass --train.act_steps=0."
+        )
+    return [
+        lerobot_train_executable(), f"--config_path={ACT_CONFIG}", f"--dataset.repo_id={repo_id}",
+        f"--dataset.root={root}", "--dataset.depth_output_unit=m", "--policy.device=cpu",
+        "--policy.push_to_hub=false", "--wandb.enable=false", f"--steps={steps}",
+        f"--batch_size={batch_size}", "--num_workers=0", f"--log_freq={max(1, steps // 10)}",
+        f"--save_freq={steps}", f"--output_dir={out}",
+    ]  # fmt: skip
+
+
+def _run(name: str, cmd: list[str], out: Path) -> dict[str, Any]:
+    import subprocess
+    import time
+
+    from lerobot_scvla.policy.train import TrainResult, offline_env, parse_train_log
+
+    start = time.time()
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=offline_env(), check=False)
+    log = proc.stdout + proc.stderr
+    (out.parent / f"{name}_train.log").write_text(log)
+    result = TrainResult(cmd, out, proc.returncode, parse_train_log(log), log).check()
+    figures = {
+        "checkpoint": str(result.checkpoint),
+        "first_loss": round(result.first_loss, 4) if result.metrics else None,
+        "last_loss": round(result.last_loss, 4) if result.metrics else None,
+        "seconds": round(time.time() - start, 1),
+    }
+    print(f"  {name:<9} loss {figures['first_loss']} -> {figures['last_loss']} in {figures['seconds']} s; "
+          f"{result.checkpoint}")  # fmt: skip
+    return figures
+
+
+@stage("train", order=50)
+def run(cfg: TrainStageConfig, ctx: RunContext) -> dict[str, Any]:
+    """Train SC-VLA (fast and slow prompts), the constant pose and ACT on the build stage's train split."""
+    import shutil
+
+    from lerobot_scvla.policy.train import train_command
+
+    build = ctx.results.get("build")
+    if not build:
+        raise RuntimeError("The train stage needs the build stage's dataset: run --stages='[build,train]'.")
+    root, repo_id = build["train_root"], build["train_repo_id"]
+    here = ctx.stage_dir("train")
+    out: dict[str, Any] = {}
+    runs = [
+        ("scvla", cfg.steps, lambda o: train_command(
+            root, repo_id, o, cfg.steps, cfg.batch_size, extra_args=[
+                f"--policy.image_size={build['image_size']}", *(cfg.scvla_args or [])])),
+        ("constant", cfg.constant_steps, lambda o: train_command(
+            root, repo_id, o, cfg.constant_steps, cfg.batch_size, policy_type="scvla_constant")),
+        ("act", cfg.act_steps, lambda o: _act_command(root, repo_id, o, cfg.act_steps, cfg.batch_size)),
+    ]  # fmt: skip
+    for name, steps, make_cmd in runs:
+        if steps <= 0:
+            print(f"  {name:<9} skipped (0 steps)")
+            continue
+        target = here / name
+        if target.exists():
+            shutil.rmtree(target)
+        out[name] = _run(name, make_cmd(target), target)
+    return out
