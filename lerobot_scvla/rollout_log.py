@@ -77,6 +77,7 @@ class PolicyAttemptRecord:
         expert_calls: expert queries made for this attempt.
         seconds: wall time of the whole decision.
         pose: the pose the policy sent (camera frame, unnormalized).
+        category: the scene's category when the env tells it (``observation.scene.category``), else ``""``.
     """
 
     scene_index: int
@@ -87,6 +88,7 @@ class PolicyAttemptRecord:
     expert_calls: list[ExpertCall] = field(default_factory=list)
     seconds: float = 0.0
     pose: list[float] = field(default_factory=list)
+    category: str = ""
     kind: str = "policy"
     version: int = SCHEMA_VERSION
 

@@ -42,3 +42,26 @@ def test_torn_last_line_is_skipped_but_not_a_middle_one(tmp_path):
     append_record(path, env_rec(1, 0, True))
     with pytest.raises(ValueError, match="not a JSON line"):
         list(read_records(path))
+
+
+def test_policy_records_join_their_own_category(tmp_path):
+    """Two categories share scene index 2: each episode gets only its own policy records."""
+    from lerobot_scvla.rollout_log import EnvAttemptRecord, PolicyAttemptRecord, append_record
+    from lerobot_scvla.viz.log_rollout import select_attempts
+
+    env_log, policy_log = tmp_path / "env.jsonl", tmp_path / "policy.jsonl"
+    for category, attempts in (("Box", 2), ("Laptop", 1)):
+        for a in range(attempts):
+            append_record(
+                env_log,
+                EnvAttemptRecord(
+                    2, a, category, "test", 0, [0.0] * 9, a == attempts - 1, "none", 0.2, False, "t"
+                ),
+            )
+            append_record(
+                policy_log, PolicyAttemptRecord(2, a, "fast" if a == 0 else "slow", category=category)
+            )
+    joined, notes = select_attempts(env_log, policy_log, 2, "Laptop")
+    assert [(j.attempt, j.policy.category) for j in joined] == [(0, "Laptop")] and not notes
+    joined, _ = select_attempts(env_log, policy_log, 2, "Box")
+    assert [j.policy.system for j in joined] == ["fast", "slow"]

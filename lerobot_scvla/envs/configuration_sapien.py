@@ -67,6 +67,7 @@ class SapienArticulatedEnvConfig(SceneFlags, EnvConfig):
             keys.RAW_ATTEMPT_INDEX: PolicyFeature(type=FeatureType.STATE, shape=(1,)),
             keys.RAW_ATTEMPT_MAX: PolicyFeature(type=FeatureType.STATE, shape=(1,)),
             keys.RAW_SCENE_INDEX: PolicyFeature(type=FeatureType.STATE, shape=(1,)),
+            keys.RAW_SCENE_CATEGORY: PolicyFeature(type=FeatureType.STATE, shape=(1,)),
         }
         if self.state_placeholder:
             self.features[keys.RAW_STATE_PLACEHOLDER] = PolicyFeature(type=FeatureType.STATE, shape=(1,))
@@ -81,6 +82,7 @@ class SapienArticulatedEnvConfig(SceneFlags, EnvConfig):
             keys.RAW_ATTEMPT_INDEX: keys.ATTEMPT_INDEX,
             keys.RAW_ATTEMPT_MAX: keys.ATTEMPT_MAX,
             keys.RAW_SCENE_INDEX: keys.SCENE_INDEX,
+            keys.RAW_SCENE_CATEGORY: keys.SCENE_CATEGORY,
             keys.RAW_STATE_PLACEHOLDER: keys.STATE_PLACEHOLDER,
         }
 

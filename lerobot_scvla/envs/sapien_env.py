@@ -25,7 +25,7 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
-from lerobot_scvla.categories import check_category
+from lerobot_scvla.categories import ALL_CATEGORIES, check_category
 from lerobot_scvla.envs import keys
 from lerobot_scvla.pose import POSE_DIM, is_stop, orthonormalize
 from lerobot_scvla.rollout_log import EnvAttemptRecord, append_record
@@ -102,6 +102,7 @@ class SapienArticulatedEnv(gym.Env):
             keys.RAW_ATTEMPT_MAX: vec(1),
             keys.RAW_ATTEMPT_POSE: vec(POSE_DIM),
             keys.RAW_SCENE_INDEX: vec(1),
+            keys.RAW_SCENE_CATEGORY: vec(1),
         }
         if self.state_placeholder:
             obs[keys.RAW_STATE_PLACEHOLDER] = vec(1)
@@ -208,6 +209,7 @@ class SapienArticulatedEnv(gym.Env):
             keys.RAW_ATTEMPT_MAX: np.array([self.max_attempts], dtype=np.float32),
             keys.RAW_ATTEMPT_POSE: self._last_pose.copy(),
             keys.RAW_SCENE_INDEX: np.array([self._scene_index], dtype=np.float32),
+            keys.RAW_SCENE_CATEGORY: np.array([list(ALL_CATEGORIES).index(self.category)], dtype=np.float32),
         }
         if self.state_placeholder:
             obs[keys.RAW_STATE_PLACEHOLDER] = np.zeros(1, dtype=np.float32)

@@ -529,8 +529,18 @@ class SCVLAPolicy(PreTrainedPolicy):
             expert_calls=list(trace.expert_calls),
             seconds=seconds,
             pose=[float(v) for v in raw],
+            category=_category(batch, i),
         )
         append_record(os.path.expanduser(self.config.rollout_log), record)
+
+
+def _category(batch: dict[str, Any], i: int) -> str:
+    """The scene's category name from the env's ``observation.scene.category`` index, else ``""``."""
+    from lerobot_scvla.categories import ALL_CATEGORIES
+
+    index = _scalar(batch.get(env_keys.SCENE_CATEGORY), i, -1)
+    names = list(ALL_CATEGORIES)
+    return names[index] if 0 <= index < len(names) else ""
 
 
 def _assets_dir(

@@ -142,9 +142,11 @@ def select_attempts(
         pol = [
             r
             for r in read_records(policy_log)
-            if isinstance(r, PolicyAttemptRecord) and r.scene_index == scene_index
+            if isinstance(r, PolicyAttemptRecord)
+            and r.scene_index == scene_index
+            and r.category in ("", category)  # records before the category was logged have ""
         ]
-        if len(cats) > 1 and pol:
+        if len(cats) > 1 and any(not r.category for r in pol):
             notes.append(
                 f"the log holds scene {scene_index} of {len(cats)} categories and policy records carry no "
                 "category: the policy's half may belong to another category's episode"

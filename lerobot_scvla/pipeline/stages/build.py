@@ -32,8 +32,8 @@ class BuildStageConfig:
 
     task: str = DEMO_TASK
     seed: int = 0
-    num_success: int = 96
-    num_failure: int = 48
+    num_success: int = 300
+    num_failure: int = 150
     corrections_per_failure: int = 2
     image_size: int = 96
     num_workers: int = 0

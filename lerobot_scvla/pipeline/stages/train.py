@@ -24,10 +24,10 @@ class TrainStageConfig:
         scvla_args: more ``--policy.*`` flags for SC-VLA, e.g. ``["--policy.lm_layers=2"]``.
     """
 
-    steps: int = 400
+    steps: int = 800
     batch_size: int = 8
     constant_steps: int = 150
-    act_steps: int = 400
+    act_steps: int = 800
     scvla_args: list[str] | None = None
 
 
