@@ -25,14 +25,12 @@ from __future__ import annotations
 import argparse
 import json
 import sys
-from collections import Counter, defaultdict
+from collections import Counter
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from lerobot_scvla.eval_runner import EnvFlags, EvalResult, format_table, run_lerobot_eval
-from lerobot_scvla.rollout_log import EnvAttemptRecord, PolicyAttemptRecord, read_records
+from lerobot_scvla.eval_runner import EnvFlags, EvalResult, format_table, policy_log_figures, run_lerobot_eval
+from lerobot_scvla.rollout_log import EnvAttemptRecord, read_records
 from lerobot_scvla.schema import ANSWERED_CAUSES, FailureCause
 
 CORRECTION_COUNTS = (1, 2, 3, 5)
@@ -100,27 +98,6 @@ def success_by_corrections(env_log: Path, counts: tuple[int, ...] = CORRECTION_C
     return {
         k: round(sum(1 for a in first_success.values() if a is not None and a <= k) / n, 4)
         for k in (0, *counts)
-    }
-
-
-def policy_log_figures(policy_log: Path) -> dict[str, Any]:
-    """Expert calls per episode and decision times by system, from the policy's rollout log."""
-    calls: Counter[tuple[int, int]] = Counter()
-    episodes: set[tuple[int, int]] = set()
-    times: dict[str, list[float]] = defaultdict(list)
-    episode = -1
-    for r in read_records(policy_log):
-        if not isinstance(r, PolicyAttemptRecord):
-            continue
-        if r.attempt == 0:
-            episode += 1
-        key = (episode, r.scene_index)
-        episodes.add(key)
-        calls[key] += len(r.expert_calls)
-        times[r.system].append(r.seconds)
-    return {
-        "expert_calls_per_episode": round(sum(calls.values()) / max(1, len(episodes)), 3),
-        "ms_per_decision": {k: round(1000 * float(np.mean(v)), 1) for k, v in times.items() if v},
     }
 
 

@@ -13,12 +13,16 @@ import shutil
 import subprocess
 import sys
 import time
+from collections import Counter, defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
 from lerobot_scvla.policy.train import offline_env
+from lerobot_scvla.rollout_log import PolicyAttemptRecord, read_records
 
 
 def lerobot_eval_executable() -> str:
@@ -191,6 +195,27 @@ def run_lerobot_eval(
         1 for r in read_records(env_log) if isinstance(r, EnvAttemptRecord) and not r.stopped
     ) if env_log.is_file() else 0  # fmt: skip
     return EvalResult(name, cmd, output_dir, env_log, per_category, episodes, success, attempts, seconds)
+
+
+def policy_log_figures(policy_log: Path) -> dict[str, Any]:
+    """Expert calls per episode and decision times by system, from the policy's rollout log."""
+    calls: Counter[tuple[int, int]] = Counter()
+    episodes: set[tuple[int, int]] = set()
+    times: dict[str, list[float]] = defaultdict(list)
+    episode = -1
+    for r in read_records(policy_log):
+        if not isinstance(r, PolicyAttemptRecord):
+            continue
+        if r.attempt == 0:
+            episode += 1
+        key = (episode, r.scene_index)
+        episodes.add(key)
+        calls[key] += len(r.expert_calls)
+        times[r.system].append(r.seconds)
+    return {
+        "expert_calls_per_episode": round(sum(calls.values()) / max(1, len(episodes)), 3),
+        "ms_per_decision": {k: round(1000 * float(np.mean(v)), 1) for k, v in times.items() if v},
+    }
 
 
 def format_table(results: Sequence[EvalResult]) -> str:

@@ -12,7 +12,7 @@ from tests.conftest import venv_command
 
 def test_stages_are_registered_in_order():
     names = [s.name for s in registered_stages()]
-    assert names == ["doctor", "render", "oracle", "build", "train", "evaluate", "visualize"]
+    assert names == ["doctor", "render", "oracle", "build", "train", "experts", "evaluate", "visualize"]
 
 
 def test_unknown_stage_is_an_error(tmp_path):
@@ -53,12 +53,24 @@ def test_demo_runs_its_stages(tmp_path, render_device):
         "--train.constant_steps=6",
         "--train.act_steps=4",
         "--train.batch_size=4",
+        "--experts.steps=3",
+        "--experts.batch_size=4",
         "--evaluate.max_corrections=1",
     ]
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=1500)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert set(summary) == {"doctor", "render", "oracle", "build", "train", "evaluate", "visualize"}
+    assert set(summary) == {
+        "doctor",
+        "render",
+        "oracle",
+        "build",
+        "train",
+        "experts",
+        "evaluate",
+        "visualize",
+    }
+    assert (Path(summary["experts"]["expert_path"]) / "model.safetensors").is_file()
     from PIL import Image
 
     n = len(PROCEDURAL_CATEGORIES)
@@ -75,7 +87,12 @@ def test_demo_runs_its_stages(tmp_path, render_device):
     for name in ("scvla", "constant", "act"):
         assert (Path(summary["train"][name]["checkpoint"]) / "model.safetensors").is_file()
     runs = {k: v for k, v in summary["evaluate"].items() if isinstance(v, dict) and "success" in v}
-    assert set(runs) == {"constant pose", "ACT (LeRobot)", "SC-VLA fast", "SC-VLA fast+slow x1"}
+    assert set(runs) == {
+        "constant pose", "ACT (LeRobot)", "Experts (scvla_experts)", "SC-VLA fast", "SC-VLA fast+slow x1"
+    }  # fmt: skip
+    slow = runs["SC-VLA fast+slow x1"]
+    assert slow["expert"] == "learned" and slow["expert_calls_per_episode"] >= 0
+    assert "fast" in slow["ms_per_decision"]
     for name, run in runs.items():
         assert run["n_episodes"] == 4 and set(run["per_category"]) == {"Laptop", "Box"}, name
         assert 0.0 <= run["success"] <= 1.0

@@ -1,10 +1,10 @@
 """``scvla-demo``: the main job, on the embedded default (procedural SAPIEN objects, tiny model, CPU).
 
-It runs the longest chain of stages that exists, in order: doctor -> render -> oracle -> build (a small train
-split) -> train (SC-VLA, the constant pose, LeRobot's ACT) -> evaluate (lerobot-eval on held-out test scenes:
-fast, fast + slow and the baselines) -> visualize (a Rerun recording of one episode). Every size is a flag,
-e.g. ``scvla-demo --output_dir=outputs/demo --build.num_success=200 --train.steps=800`` or
-``--stages='[doctor,render]'``.
+It runs the longest chain of stages that exists, in order: doctor -> render -> oracle -> build (a small
+train split) -> train (SC-VLA, the constant pose, LeRobot's ACT) -> experts (the learned position expert)
+-> evaluate (lerobot-eval on held-out test scenes: the baselines, the Experts row, fast and fast + slow) ->
+visualize (a Rerun recording of one episode). Every size is a flag, e.g. ``scvla-demo
+--output_dir=outputs/demo --build.num_success=200 --train.steps=800`` or ``--stages='[doctor,render]'``.
 """
 
 import sys
@@ -17,6 +17,7 @@ from lerobot_scvla.pipeline.stage import RunContext, registered_stages, run_stag
 from lerobot_scvla.pipeline.stages.build import BuildStageConfig
 from lerobot_scvla.pipeline.stages.doctor import DoctorStageConfig
 from lerobot_scvla.pipeline.stages.evaluate import EvaluateStageConfig
+from lerobot_scvla.pipeline.stages.experts import ExpertsStageConfig
 from lerobot_scvla.pipeline.stages.oracle import OracleStageConfig
 from lerobot_scvla.pipeline.stages.render import RenderStageConfig
 from lerobot_scvla.pipeline.stages.train import TrainStageConfig
@@ -39,6 +40,7 @@ class DemoConfig:
     oracle: OracleStageConfig = field(default_factory=OracleStageConfig)
     build: BuildStageConfig = field(default_factory=BuildStageConfig)
     train: TrainStageConfig = field(default_factory=TrainStageConfig)
+    experts: ExpertsStageConfig = field(default_factory=ExpertsStageConfig)
     evaluate: EvaluateStageConfig = field(default_factory=EvaluateStageConfig)
     visualize: VisualizeStageConfig = field(default_factory=VisualizeStageConfig)
 

@@ -15,9 +15,9 @@ class EvaluateStageConfig:
     Attributes:
         max_corrections: slow-system corrections per episode in the fast + slow run (the env then allows
             ``max_corrections + 1`` attempts); 0 = skip that run.
-        expert: the slow system's candidate generator (``--policy.expert``; ``learned`` needs
-            ``expert_path``, a ``scvla-train-position-expert`` output).
-        expert_path: the learned experts' folder.
+        expert: the slow system's candidate generator (``--policy.expert``); ``auto`` = ``learned`` with the
+            experts stage's position expert when that stage ran, else ``depth`` (the stand-in).
+        expert_path: the learned experts' folder (default: the experts stage's).
         correct_with: ``candidate`` (the expert's candidate is sent as it is) or ``model`` (the correction
             prompt). At the demo's scale the correction prompt is undertrained and the candidate does better
             (docs/evaluation.md), hence the default.
@@ -25,7 +25,7 @@ class EvaluateStageConfig:
     """
 
     max_corrections: int = 3
-    expert: str = "depth"
+    expert: str = "auto"
     expert_path: str = ""
     correct_with: str = "candidate"
     image_size: int | None = None
@@ -34,7 +34,7 @@ class EvaluateStageConfig:
 @stage("evaluate", order=60)
 def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
     """Evaluate every trained policy with lerobot-eval on the test scenes and print success side by side."""
-    from lerobot_scvla.eval_runner import EnvFlags, format_table, run_lerobot_eval
+    from lerobot_scvla.eval_runner import EnvFlags, format_table, policy_log_figures, run_lerobot_eval
 
     build, train = ctx.results.get("build"), ctx.results.get("train")
     if not build or not train:
@@ -50,11 +50,21 @@ def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
         state_placeholder=True,
     )
     n = build["test_scenes"]
+    expert_path = cfg.expert_path or (ctx.results.get("experts") or {}).get("expert_path", "")
+    expert = cfg.expert if cfg.expert != "auto" else ("learned" if expert_path else "depth")
     runs: list[tuple[str, list[str], EnvFlags]] = []
     if "constant" in train:
         runs.append(("constant pose", [f"--policy.path={train['constant']['checkpoint']}"], fast))
     if "act" in train:
         runs.append(("ACT (LeRobot)", [f"--policy.path={train['act']['checkpoint']}"], fast))
+    if expert_path:
+        runs.append(
+            (
+                "Experts (scvla_experts)",
+                ["--policy.type=scvla_experts", f"--policy.expert_path={expert_path}"],
+                fast,
+            )
+        )
     if "scvla" in train:
         ckpt = train["scvla"]["checkpoint"]
         runs.append(("SC-VLA fast", [f"--policy.path={ckpt}", "--policy.max_corrections=0"], fast))
@@ -63,15 +73,21 @@ def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
             runs.append((
                 f"SC-VLA fast+slow x{cfg.max_corrections}",
                 [f"--policy.path={ckpt}", f"--policy.max_corrections={cfg.max_corrections}",
-                 f"--policy.expert={cfg.expert}", f"--policy.correct_with={cfg.correct_with}",
-                 *([f"--policy.expert_path={cfg.expert_path}"] if cfg.expert_path else []),
+                 f"--policy.expert={expert}", f"--policy.correct_with={cfg.correct_with}",
+                 *([f"--policy.expert_path={expert_path}"] if expert == "learned" else []),
                  f"--policy.rollout_log={here / 'fast_slow_policy.jsonl'}"],
                 slow_env,
             ))  # fmt: skip
+    (here / "fast_slow_policy.jsonl").unlink(missing_ok=True)
     results = []
     for name, policy_args, env in runs:
         slug = name.split(" (")[0].lower().replace(" ", "_").replace("+", "_")
         result = run_lerobot_eval(name, [*policy_args, "--policy.device=cpu"], env, n, here / slug)
+        if name.startswith("SC-VLA fast+slow"):
+            result.extra.update(policy_log_figures(here / "fast_slow_policy.jsonl"))
+            result.extra["expert"] = expert
+            print(f"    expert calls per episode: {result.extra['expert_calls_per_episode']}, "
+                  f"ms per decision: {result.extra['ms_per_decision']}")  # fmt: skip
         print(f"  {name:<28} {result.success:6.1%} of {result.n_episodes} episodes ({result.seconds:.0f} s)")
         results.append(result)
     table = format_table(results)
