@@ -116,7 +116,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--unseen", default="unseen")
     parser.add_argument("--episodes", type=int, default=10, help="test scenes per category")
     parser.add_argument("--image_size", type=int, default=96)
-    parser.add_argument("--expert", default="depth")
+    parser.add_argument("--expert", default="depth", help="depth | learned (with --expert_path)")
+    parser.add_argument("--expert_path", default="", help="the learned experts' folder")
+    parser.add_argument("--correct_with", default="model", help="model | candidate")
     parser.add_argument("--fast_resample_corrections", type=int, default=3)
     parser.add_argument("--oracle_gated", action="store_true", help="also run the oracle-gated ablation")
     parser.add_argument("--work_dir", type=Path, default=Path("outputs/figure_slow_system"))
@@ -133,6 +135,9 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     work = args.work_dir
     work.mkdir(parents=True, exist_ok=True)
     base = [f"--policy.path={args.checkpoint}", "--policy.device=cpu", f"--policy.expert={args.expert}"]
+    base += [f"--policy.correct_with={args.correct_with}"]
+    if args.expert_path:
+        base.append(f"--policy.expert_path={args.expert_path}")
     n_max = max(CORRECTION_COUNTS)
     for split_name, task in (("seen", args.seen), ("unseen", args.unseen)):
         env1 = EnvFlags(task=task, max_attempts=1, image_size=args.image_size)
