@@ -7,12 +7,13 @@ from dataclasses import dataclass, field
 from lerobot.configs import FeatureType, NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamConfig
 
+from lerobot_scvla.config_mixins import OneFrameOnePose
 from lerobot_scvla.pose import POSE_DIM
 
 
 @PreTrainedConfig.register_subclass("scvla_constant")
 @dataclass
-class ConstantPoseConfig(PreTrainedConfig):
+class ConstantPoseConfig(OneFrameOnePose, PreTrainedConfig):
     """One learned 9-float pose (camera frame) sent for every scene, whatever the observation.
 
     Trained with LeRobot's train loop (MSE to the normalized ``action``), it converges to the dataset's mean
@@ -46,19 +47,4 @@ class ConstantPoseConfig(PreTrainedConfig):
 
     def get_scheduler_preset(self) -> None:
         """No schedule."""
-        return None
-
-    @property
-    def observation_delta_indices(self) -> None:
-        """One frame."""
-        return None
-
-    @property
-    def action_delta_indices(self) -> None:
-        """One pose."""
-        return None
-
-    @property
-    def reward_delta_indices(self) -> None:
-        """No rewards."""
         return None

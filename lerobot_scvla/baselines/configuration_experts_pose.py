@@ -5,15 +5,15 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from lerobot.configs import NormalizationMode, PreTrainedConfig
-from lerobot.optim import AdamConfig
 
+from lerobot_scvla.config_mixins import NothingToTrain, OneFrameOnePose
 from lerobot_scvla.experts.reasoning import ReasoningExpertConfig
 from lerobot_scvla.experts.rotation import RotationExpertConfig
 
 
 @PreTrainedConfig.register_subclass("scvla_experts")
 @dataclass
-class ExpertsPoseConfig(PreTrainedConfig):
+class ExpertsPoseConfig(NothingToTrain, OneFrameOnePose, PreTrainedConfig):
     """The learned experts without the VLA: position -> reasoning -> rotation on the front view.
 
     On the first attempt the position expert proposes ``top_k`` points and the reasoning expert selects one
@@ -54,26 +54,3 @@ class ExpertsPoseConfig(PreTrainedConfig):
 
     def validate_features(self) -> None:
         """Needs the env's front image, depth and camera (checked at the first action)."""
-
-    def get_optimizer_preset(self) -> AdamConfig:
-        """Nothing to train; present for LeRobot's interface."""
-        return AdamConfig(lr=0.0)
-
-    def get_scheduler_preset(self) -> None:
-        """No schedule."""
-        return None
-
-    @property
-    def observation_delta_indices(self) -> None:
-        """One frame."""
-        return None
-
-    @property
-    def action_delta_indices(self) -> None:
-        """One pose."""
-        return None
-
-    @property
-    def reward_delta_indices(self) -> None:
-        """No rewards."""
-        return None

@@ -5,12 +5,13 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 from lerobot.configs import NormalizationMode, PreTrainedConfig
-from lerobot.optim import AdamConfig
+
+from lerobot_scvla.config_mixins import NothingToTrain, OneFrameOnePose
 
 
 @PreTrainedConfig.register_subclass("scvla_replay")
 @dataclass
-class ReplayPoseConfig(PreTrainedConfig):
+class ReplayPoseConfig(NothingToTrain, OneFrameOnePose, PreTrainedConfig):
     """Sends, for scene ``i`` and attempt ``k``, the ``k``-th pose listed for ``i`` in ``poses_file``.
 
     The file is JSON: ``{"<scene index>": [[9 floats], ...], ...}`` with camera-frame poses (unnormalized).
@@ -33,26 +34,3 @@ class ReplayPoseConfig(PreTrainedConfig):
 
     def validate_features(self) -> None:
         """Needs the env's scene and attempt indices."""
-
-    def get_optimizer_preset(self) -> AdamConfig:
-        """Nothing to train; present for LeRobot's interface."""
-        return AdamConfig(lr=0.0)
-
-    def get_scheduler_preset(self) -> None:
-        """No schedule."""
-        return None
-
-    @property
-    def observation_delta_indices(self) -> None:
-        """One frame."""
-        return None
-
-    @property
-    def action_delta_indices(self) -> None:
-        """One pose."""
-        return None
-
-    @property
-    def reward_delta_indices(self) -> None:
-        """No rewards."""
-        return None

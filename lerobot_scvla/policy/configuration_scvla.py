@@ -8,6 +8,7 @@ from lerobot.configs import FeatureType, NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamWConfig, CosineDecayWithWarmupSchedulerConfig
 
 from lerobot_scvla import schema
+from lerobot_scvla.config_mixins import OneFrameOnePose
 from lerobot_scvla.policy import processor_steps  # noqa: F401  (registers the processor steps by name)
 from lerobot_scvla.pose import POSE_DIM
 
@@ -19,7 +20,7 @@ SLOW_SYSTEMS = ("model", "oracle_gated", FAST_RESAMPLE)
 
 @PreTrainedConfig.register_subclass("scvla")
 @dataclass
-class SCVLAConfig(PreTrainedConfig):
+class SCVLAConfig(OneFrameOnePose, PreTrainedConfig):
     """SC-VLA: one vision-language model whose prompt selects the fast system (pose) or the slow system.
 
     The action is the 9-float contact pose of :mod:`lerobot_scvla.pose`, normalized with MIN_MAX dataset
@@ -272,18 +273,3 @@ class SCVLAConfig(PreTrainedConfig):
             num_warmup_steps=self.scheduler_warmup_steps,
             num_decay_steps=self.scheduler_decay_steps,
         )
-
-    @property
-    def observation_delta_indices(self) -> None:
-        """One frame per sample: no temporal context."""
-        return None
-
-    @property
-    def action_delta_indices(self) -> None:
-        """One pose per sample: no action chunk."""
-        return None
-
-    @property
-    def reward_delta_indices(self) -> None:
-        """No rewards."""
-        return None
