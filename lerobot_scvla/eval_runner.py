@@ -9,9 +9,7 @@ accounting), with our env's flags. :func:`run_lerobot_eval` returns the success 
 from __future__ import annotations
 
 import json
-import shutil
 import subprocess
-import sys
 import time
 from collections import Counter, defaultdict
 from collections.abc import Sequence
@@ -21,23 +19,13 @@ from typing import Any
 
 import numpy as np
 
-from lerobot_scvla.policy.train import offline_env
+from lerobot_scvla.policy.train import lerobot_executable, offline_env
 from lerobot_scvla.rollout_log import PolicyAttemptRecord, read_records
 
 
 def lerobot_eval_executable() -> str:
-    """``lerobot-eval`` beside this Python (the venv's ``bin``), else on ``PATH``.
-
-    Raises:
-        FileNotFoundError: if it is not installed.
-    """
-    candidate = Path(sys.executable).parent / "lerobot-eval"
-    if candidate.exists():
-        return str(candidate)
-    found = shutil.which("lerobot-eval")
-    if not found:
-        raise FileNotFoundError("lerobot-eval is not installed (pip install lerobot).")
-    return found
+    """``lerobot-eval`` (see :func:`lerobot_scvla.policy.train.lerobot_executable`)."""
+    return lerobot_executable("lerobot-eval", "pip install lerobot")
 
 
 @dataclass(frozen=True)

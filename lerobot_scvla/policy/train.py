@@ -21,19 +21,24 @@ _METRIC_RE = re.compile(r"([A-Za-z_/]+):(-?[0-9.]+(?:e[-+]?[0-9]+)?)([KMBT]?)")
 _SUFFIX = {"": 1.0, "K": 1e3, "M": 1e6, "B": 1e9, "T": 1e12}
 
 
-def lerobot_train_executable() -> str:
-    """``lerobot-train`` beside this Python (the venv's ``bin``), else on ``PATH``.
+def lerobot_executable(name: str, install_hint: str) -> str:
+    """Console script ``name`` beside this Python (the venv's ``bin``), else on ``PATH``.
 
     Raises:
-        FileNotFoundError: if it is not installed.
+        FileNotFoundError: if it is not installed (the message names ``install_hint``).
     """
-    candidate = Path(sys.executable).parent / "lerobot-train"
+    candidate = Path(sys.executable).parent / name
     if candidate.exists():
         return str(candidate)
-    found = shutil.which("lerobot-train")
+    found = shutil.which(name)
     if not found:
-        raise FileNotFoundError("lerobot-train is not installed (pip install 'lerobot[training]').")
+        raise FileNotFoundError(f"{name} is not installed ({install_hint}).")
     return found
+
+
+def lerobot_train_executable() -> str:
+    """``lerobot-train`` (see :func:`lerobot_executable`)."""
+    return lerobot_executable("lerobot-train", "pip install 'lerobot[training]'")
 
 
 def parse_train_log(text: str) -> list[dict[str, float]]:
@@ -188,6 +193,21 @@ def train_tiny(
         dataset_root, repo_id, output_dir, steps, batch_size, policy_path=policy_path, device=device,
         extra_args=extra_args,
     )  # fmt: skip
+    return run_train(cmd, output_dir, timeout=timeout, check=check)
+
+
+def run_train(
+    cmd: Sequence[str], output_dir: str | Path, timeout: float | None = None, check: bool = True
+) -> TrainResult:
+    """Runs a ``lerobot-train`` command line offline and parses its log (any policy type or config).
+
+    Args:
+        cmd: the command (:func:`train_command`, or one with ``--config_path``).
+        output_dir: its ``--output_dir``.
+        timeout: seconds before the run is killed.
+        check: raise if the run fails.
+    """
+    cmd = list(cmd)
     proc = subprocess.run(
         cmd, capture_output=True, text=True, env=offline_env(), timeout=timeout, check=False
     )

@@ -49,16 +49,14 @@ def _act_command(root: str, repo_id: str, out: Path, steps: int, batch_size: int
 
 
 def _run(name: str, cmd: list[str], out: Path) -> dict[str, Any]:
-    import subprocess
     import time
 
-    from lerobot_scvla.policy.train import TrainResult, offline_env, parse_train_log
+    from lerobot_scvla.policy.train import run_train
 
     start = time.time()
-    proc = subprocess.run(cmd, capture_output=True, text=True, env=offline_env(), check=False)
-    log = proc.stdout + proc.stderr
-    (out.parent / f"{name}_train.log").write_text(log)
-    result = TrainResult(cmd, out, proc.returncode, parse_train_log(log), log).check()
+    result = run_train(cmd, out, check=False)
+    (out.parent / f"{name}_train.log").write_text(result.log)
+    result.check()
     figures = {
         "checkpoint": str(result.checkpoint),
         "first_loss": round(result.first_loss, 4) if result.metrics else None,
