@@ -22,6 +22,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 from lerobot_scvla import categories, pose_text, prompts
 
@@ -90,6 +91,33 @@ def _train_tokenizer(vocab_size: int, special_tokens: list[str], split_digits: b
     return PreTrainedTokenizerFast(tokenizer_object=tok)
 
 
+def _tiny_vit(hidden: int, layers: int, image_size: int, patch: int, **extra: Any) -> dict[str, Any]:
+    """A SigLIP-style vision tower's config (Idefics3, PaliGemma) at the tiny sizes."""
+    return dict(
+        hidden_size=hidden,
+        intermediate_size=2 * hidden,
+        num_hidden_layers=layers,
+        num_attention_heads=2,
+        image_size=image_size,
+        patch_size=patch,
+        **extra,
+    )
+
+
+def _tiny_lm(vocab: int, hidden: int, layers: int, heads: int, **extra: Any) -> dict[str, Any]:
+    """A decoder language model's config at the tiny sizes (one key/value head, 1,024 positions)."""
+    return dict(
+        vocab_size=vocab,
+        hidden_size=hidden,
+        intermediate_size=2 * hidden,
+        num_hidden_layers=layers,
+        num_attention_heads=heads,
+        num_key_value_heads=1,
+        max_position_embeddings=1024,
+        **extra,
+    )
+
+
 def _idefics3(hidden: int, layers: int, vocab_size: int):
     from transformers import (
         Idefics3Config,
@@ -121,23 +149,13 @@ def _idefics3(hidden: int, layers: int, vocab_size: int):
         image_processor, tokenizer, image_seq_len=seq_len, chat_template=IDEFICS3_CHAT_TEMPLATE
     )
     config = Idefics3Config(
-        vision_config=dict(
-            hidden_size=hidden,
-            intermediate_size=2 * hidden,
-            num_hidden_layers=layers,
-            num_attention_heads=2,
-            image_size=image_size,
-            patch_size=patch,
-        ),
-        text_config=dict(
+        vision_config=_tiny_vit(hidden, layers, image_size, patch),
+        text_config=_tiny_lm(
+            len(tokenizer),
+            hidden,
+            layers,
+            2,
             model_type="llama",
-            vocab_size=len(tokenizer),
-            hidden_size=hidden,
-            intermediate_size=2 * hidden,
-            num_hidden_layers=layers,
-            num_attention_heads=2,
-            num_key_value_heads=1,
-            max_position_embeddings=1024,
             pad_token_id=tokenizer.pad_token_id,
             bos_token_id=tokenizer.bos_token_id,
             eos_token_id=tokenizer.convert_tokens_to_ids("<end_of_utterance>"),
@@ -197,14 +215,11 @@ def _qwen2_vl(hidden: int, layers: int, vocab_size: int):
             spatial_merge_size=merge,
             temporal_patch_size=2,
         ),
-        text_config=dict(
-            vocab_size=len(tokenizer),
-            hidden_size=hidden,
-            intermediate_size=2 * hidden,
-            num_hidden_layers=layers,
-            num_attention_heads=heads,
-            num_key_value_heads=1,
-            max_position_embeddings=1024,
+        text_config=_tiny_lm(
+            len(tokenizer),
+            hidden,
+            layers,
+            heads,
             rope_parameters={"rope_type": "default", "rope_theta": 10000.0, "mrope_section": section},
             bos_token_id=ids("<|endoftext|>"),
             eos_token_id=ids("<|im_end|>"),
@@ -246,25 +261,14 @@ def _paligemma(hidden: int, layers: int, vocab_size: int):
     image_processor.image_seq_length = (image_size // patch) ** 2
     processor = PaliGemmaProcessor(image_processor, tokenizer, chat_template=PALIGEMMA_CHAT_TEMPLATE)
     config = PaliGemmaConfig(
-        vision_config=dict(
-            hidden_size=hidden,
-            intermediate_size=2 * hidden,
-            num_hidden_layers=layers,
-            num_attention_heads=2,
-            image_size=image_size,
-            patch_size=patch,
-            projection_dim=hidden,
-        ),
-        text_config=dict(
+        vision_config=_tiny_vit(hidden, layers, image_size, patch, projection_dim=hidden),
+        text_config=_tiny_lm(
+            len(tokenizer),
+            hidden,
+            layers,
+            2,
             model_type="gemma",
-            vocab_size=len(tokenizer),
-            hidden_size=hidden,
-            intermediate_size=2 * hidden,
-            num_hidden_layers=layers,
-            num_attention_heads=2,
-            num_key_value_heads=1,
             head_dim=hidden // 2,
-            max_position_embeddings=1024,
             pad_token_id=tokenizer.pad_token_id,
             bos_token_id=tokenizer.bos_token_id,
             eos_token_id=tokenizer.eos_token_id,
