@@ -36,8 +36,46 @@ from lerobot_scvla.schema import ANSWERED_CAUSES, FailureCause
 CORRECTION_COUNTS = (1, 2, 3, 5)
 
 
-def detection_accuracy(checkpoint: Path, root: Path, repo_id: str, limit: int) -> dict[str, Any]:
-    """Detection (yes / no) and cause accuracy of the checkpoint on a held-out dataset, per true cause."""
+THRESHOLDS = (0.5, 0.6, 0.7, 0.8, 0.9, 0.95)
+
+
+def roc_auc(positives: list[float], negatives: list[float]) -> float:
+    """The probability that a random positive scores above a random negative (ties count half)."""
+    if not positives or not negatives:
+        return float("nan")
+    wins = sum((p > n) + 0.5 * (p == n) for p in positives for n in negatives)
+    return wins / (len(positives) * len(negatives))
+
+
+def detection_figures(p_yes: dict[str, list[float]], threshold: float) -> dict[str, Any]:
+    """Detection accuracy per true cause at ``threshold``, the AUC and a threshold sweep, from P("done")."""
+    successes = p_yes.get(FailureCause.NONE.word, [])
+    failures = [p for k, v in p_yes.items() if k != FailureCause.NONE.word for p in v]
+
+    def accuracy(key: str, t: float) -> float:
+        v = p_yes[key]
+        right = sum((p >= t) if key == FailureCause.NONE.word else (p < t) for p in v)
+        return round(right / len(v), 3)
+
+    return {
+        "threshold": threshold,
+        "detection": {k: accuracy(k, threshold) for k in p_yes if p_yes[k]},
+        "detection_n": {k: len(v) for k, v in p_yes.items()},
+        "auc_done_vs_failed": round(roc_auc(successes, failures), 3),
+        "sweep": {
+            str(t): {k: accuracy(k, t) for k in p_yes if p_yes[k]} for t in sorted({*THRESHOLDS, threshold})
+        },
+    }
+
+
+def detection_accuracy(
+    checkpoint: Path, root: Path, repo_id: str, limit: int, threshold: float | None = None
+) -> dict[str, Any]:
+    """Detection (yes / no) and cause accuracy of the checkpoint on a held-out dataset, per true cause.
+
+    Each failure is asked once (a failure's correction frames share its attempt). Detection is reported at
+    ``threshold`` (the checkpoint's ``detect_threshold`` when ``None``) and swept over :data:`THRESHOLDS`.
+    """
     import torch
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
     from lerobot.policies.factory import make_pre_post_processors
@@ -50,8 +88,7 @@ def detection_accuracy(checkpoint: Path, root: Path, repo_id: str, limit: int) -
     pre, _ = make_pre_post_processors(policy.config, pretrained_path=str(checkpoint))
     ds = LeRobotDataset(repo_id, root=root, depth_output_unit="m")
     seen_failures: set[int] = set()
-    detect = Counter()
-    detect_n = Counter()
+    p_yes: dict[str, list[float]] = {c.word: [] for c in (FailureCause.NONE, *ANSWERED_CAUSES)}
     cause_right = Counter()
     cause_n = Counter()
     for i in range(len(ds)):
@@ -63,25 +100,21 @@ def detection_accuracy(checkpoint: Path, root: Path, repo_id: str, limit: int) -
             seen_failures.add(fid)
         truth = FailureCause(int(item[schema.ATTEMPT_CAUSE]))
         key = truth.word
-        if detect_n[key] >= limit:
+        if len(p_yes.setdefault(key, [])) >= limit:
             continue
         batch = pre(torch.utils.data.default_collate([item]))
         obs = policy.slow_observation(batch, 0, attempt=1)
         policy.slow_system.begin()
         with policy.inference_weights():
-            done = policy.slow_system.detect(obs, obs.executed_pose)
-            detect_n[key] += 1
-            detect[key] += int(done == (truth is FailureCause.NONE))
+            p_yes[key].append(policy.slow_system.p_done(obs, obs.executed_pose))
             if truth in ANSWERED_CAUSES:
                 answer = policy.slow_system.cause(obs, obs.executed_pose)
                 cause_n[key] += 1
                 cause_right[key] += int(answer is truth)
-    return {
-        "detection": {k: round(detect[k] / n, 3) for k, n in detect_n.items()},
-        "detection_n": dict(detect_n),
-        "cause": {k: round(cause_right[k] / n, 3) for k, n in cause_n.items()},
-        "cause_n": dict(cause_n),
-    }
+    out = detection_figures(p_yes, policy.config.detect_threshold if threshold is None else threshold)
+    out["cause"] = {k: round(cause_right[k] / n, 3) for k, n in cause_n.items()}
+    out["cause_n"] = dict(cause_n)
+    return out
 
 
 def success_by_corrections(env_log: Path, counts: tuple[int, ...] = CORRECTION_COUNTS) -> dict[int, float]:
@@ -119,6 +152,13 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
     parser.add_argument("--expert", default="depth", help="depth | learned (with --expert_path)")
     parser.add_argument("--expert_path", default="", help="the learned experts' folder")
     parser.add_argument("--correct_with", default="model", help="model | candidate")
+    parser.add_argument(
+        "--detect_threshold", type=float, default=None, help="P(done) to stop (default: the checkpoint's)"
+    )
+    parser.add_argument("--detection_only", action="store_true", help="only the held-out detection figures")
+    parser.add_argument(
+        "--no_both_experts", action="store_true", help="skip the always-ask-both-experts comparison run"
+    )
     parser.add_argument("--fast_resample_corrections", type=int, default=3)
     parser.add_argument("--oracle_gated", action="store_true", help="also run the oracle-gated ablation")
     parser.add_argument("--work_dir", type=Path, default=Path("outputs/figure_slow_system"))
@@ -127,15 +167,26 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
     results: dict[str, Any] = {"checkpoint": str(args.checkpoint), "episodes_per_category": args.episodes}
     if args.test_root is not None:
-        results["held_out"] = detection_accuracy(
-            args.checkpoint, args.test_root, args.test_repo_id, args.detection_limit
+        held = detection_accuracy(
+            args.checkpoint, args.test_root, args.test_repo_id, args.detection_limit, args.detect_threshold
         )
-        print("held-out detection accuracy by true cause:", results["held_out"]["detection"])
-        print("held-out cause accuracy:", results["held_out"]["cause"])
+        results["held_out"] = held
+        print(f"held-out frames by true cause: {held['detection_n']}")
+        print(f"detection accuracy by true cause at P(done) >= {held['threshold']}:", held["detection"])
+        print(f"AUC of P(done), successes vs failures: {held['auc_done_vs_failed']}")
+        for t, acc in held["sweep"].items():
+            print(f"  threshold {t}: {acc}")
+        print("held-out cause accuracy:", held["cause"])
+        if args.detection_only:
+            if args.output_json:
+                args.output_json.write_text(json.dumps(results, indent=2))
+            return results
     work = args.work_dir
     work.mkdir(parents=True, exist_ok=True)
     base = [f"--policy.path={args.checkpoint}", "--policy.device=cpu", f"--policy.expert={args.expert}"]
     base += [f"--policy.correct_with={args.correct_with}"]
+    if args.detect_threshold is not None:
+        base.append(f"--policy.detect_threshold={args.detect_threshold}")
     if args.expert_path:
         base.append(f"--policy.expert_path={args.expert_path}")
     n_max = max(CORRECTION_COUNTS)
@@ -157,6 +208,18 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         slow.extra.update(policy_log_figures(log))
         slow.extra["success_within_corrections"] = success_by_corrections(slow.env_log)
         runs.append(slow)
+        both = None
+        if not args.no_both_experts:
+            both_log = work / f"{split_name}_slow_both_policy.jsonl"
+            both_log.unlink(missing_ok=True)
+            both = run_lerobot_eval(
+                f"Fast+Slow x{n_max} (both experts)",
+                [*base, f"--policy.max_corrections={n_max}", "--policy.expert_selection=both",
+                 f"--policy.rollout_log={both_log}"],
+                env_slow, args.episodes, work / f"{split_name}_slow_both",
+            )  # fmt: skip
+            both.extra.update(policy_log_figures(both_log))
+            runs.append(both)
         runs.append(
             run_lerobot_eval(
                 f"Fast x{n_fr + 1}",
@@ -178,8 +241,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         print(f"\n{split_name} ({task}), {args.episodes} test scenes per category")
         print(format_table(runs))
         print("Fast+Slow success within k corrections:", slow.extra["success_within_corrections"])
-        print(f"expert calls per episode: {slow.extra['expert_calls_per_episode']}; "
+        print(f"expert calls per episode (adaptive): {slow.extra['expert_calls_per_episode']} "
+              f"{slow.extra['expert_calls_per_episode_by_expert']}; "
               f"ms per decision: {slow.extra['ms_per_decision']}")  # fmt: skip
+        if both is not None:
+            print(f"expert calls per episode (always both): {both.extra['expert_calls_per_episode']} "
+                  f"{both.extra['expert_calls_per_episode_by_expert']}")  # fmt: skip
         results[split_name] = {r.name: r.summary() for r in runs}
     if args.output_json:
         args.output_json.write_text(json.dumps(results, indent=2))

@@ -186,8 +186,9 @@ def run_lerobot_eval(
 
 
 def policy_log_figures(policy_log: Path) -> dict[str, Any]:
-    """Expert calls per episode and decision times by system, from the policy's rollout log."""
+    """Expert calls per episode (all and by expert) and decision times by system, from a rollout log."""
     calls: Counter[tuple[int, int]] = Counter()
+    by_expert: Counter[str] = Counter()
     episodes: set[tuple[int, int]] = set()
     times: dict[str, list[float]] = defaultdict(list)
     episode = -1
@@ -199,9 +200,12 @@ def policy_log_figures(policy_log: Path) -> dict[str, Any]:
         key = (episode, r.scene_index)
         episodes.add(key)
         calls[key] += len(r.expert_calls)
+        by_expert.update(c.expert for c in r.expert_calls)
         times[r.system].append(r.seconds)
+    n = max(1, len(episodes))
     return {
-        "expert_calls_per_episode": round(sum(calls.values()) / max(1, len(episodes)), 3),
+        "expert_calls_per_episode": round(sum(calls.values()) / n, 3),
+        "expert_calls_per_episode_by_expert": {k: round(v / n, 3) for k, v in sorted(by_expert.items())},
         "ms_per_decision": {k: round(1000 * float(np.mean(v)), 1) for k, v in times.items() if v},
     }
 

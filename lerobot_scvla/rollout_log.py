@@ -75,6 +75,7 @@ class PolicyAttemptRecord:
         prompts: each prompt the model read, in order, keyed by family (``fast``, ``detect``, ``cause``, ...).
         answers: the model's answer to each prompt, same keys.
         expert_calls: expert queries made for this attempt.
+        scores: the model's probabilities behind yes / no answers (``detect.p_yes``).
         seconds: wall time of the whole decision.
         pose: the pose the policy sent (camera frame, unnormalized).
         category: the scene's category when the env tells it (``observation.scene.category``), else ``""``.
@@ -86,6 +87,7 @@ class PolicyAttemptRecord:
     prompts: dict[str, str] = field(default_factory=dict)
     answers: dict[str, str] = field(default_factory=dict)
     expert_calls: list[ExpertCall] = field(default_factory=list)
+    scores: dict[str, float] = field(default_factory=dict)
     seconds: float = 0.0
     pose: list[float] = field(default_factory=list)
     category: str = ""

@@ -18,6 +18,19 @@ def test_scvla_config_registered_and_defaults():
     assert cfg.get_optimizer_preset().lr == cfg.optimizer_lr
 
 
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        ({"detect_threshold": 1.0}, "detect_threshold"),
+        ({"detect_threshold": 0.0}, "detect_threshold"),
+        ({"expert_selection": "always"}, "adaptive, both"),
+    ],
+)
+def test_scvla_slow_system_flags_are_checked(flags, message):
+    with pytest.raises(ValueError, match=message):
+        SCVLAConfig(device="cpu", **flags)
+
+
 def test_scvla_validate_features_names_the_problem():
     cfg = SCVLAConfig(device="cpu")
     cfg.input_features = {"observation.images.top": PolicyFeature(FeatureType.VISUAL, (3, 64, 64))}

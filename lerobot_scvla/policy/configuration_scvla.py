@@ -16,6 +16,7 @@ FINETUNE_MODES = ("auto", "full", "adapters")
 TORCH_DTYPES = ("auto", "bfloat16", "float16", "float32")
 FAST_RESAMPLE = "fast_resample"
 SLOW_SYSTEMS = ("model", "oracle_gated", FAST_RESAMPLE)
+EXPERT_SELECTIONS = ("adaptive", "both")
 
 
 @PreTrainedConfig.register_subclass("scvla")
@@ -47,6 +48,9 @@ class SCVLAConfig(OneFrameOnePose, PreTrainedConfig):
         image_grid: image tokens per side (the encoder's feature map is average-pooled to this grid).
         vision_fine_features: each image token also carries its cell's stride-16 encoder features (2 x 2
             sub-cells; spatial detail for the contact point at no extra tokens).
+        vision_change_features: the detection and cause prompts' end-state tokens also carry each cell's
+            encoder-feature change since the front image (tiny backbone; what moved is the evidence of
+            success).
         lm_hidden_size: width of the language model.
         lm_layers: decoder layers.
         lm_heads: attention heads.
@@ -67,6 +71,9 @@ class SCVLAConfig(OneFrameOnePose, PreTrainedConfig):
             The paper's CPL uses 0.999.
         fast_weight: sampling weight of the fast (pose) prompt family in co-fine-tuning.
         detect_weight: sampling weight of failure detection (yes / no).
+        detect_balance: weight each detection answer's loss by the inverse of how often its answer (yes or
+            no) has come up so far in training, so that a dataset with more successes than failures does not
+            teach the detector to say "done" (a wrong "done" costs the episode).
         cause_weight: sampling weight of the failure cause (position / rotation / both).
         correct_weight: sampling weight of correction (failed pose + cause + candidate -> pose).
         literal_loss_weight: weight of the template's literal answer tokens (and the end token) in the loss,
@@ -85,6 +92,13 @@ class SCVLAConfig(OneFrameOnePose, PreTrainedConfig):
             the fair "Fast x(n+1)" baseline samples the fast prompt again on each of the ``max_corrections``
             later attempts, at ``resample_temperature``).
         resample_temperature: sampling temperature of ``fast_resample``.
+        detect_threshold: the slow system judges the task done only when the model's probability of "yes"
+            (renormalized over yes / no) is at least this; 0.5 = the most likely answer. Higher trades
+            wrong "done"s (each one ends an episode that could still be rescued) for wasted retries after a
+            real success (which a real robot pays with one more attempt).
+        expert_selection: ``adaptive`` (only the experts the diagnosed cause calls for, the paper's design)
+            or ``both`` (every failure asks the position and the rotation experts, as for the cause "both";
+            the comparison of expert calls per episode).
         correct_with: ``model`` (the correction prompt: failed pose + cause + candidate -> pose, the paper's
             design) or ``candidate`` (the expert's candidate is sent as it is; an ablation).
         expert: the candidate generator of the slow system (:data:`lerobot_scvla.policy.experts.EXPERTS`).
@@ -143,6 +157,7 @@ class SCVLAConfig(OneFrameOnePose, PreTrainedConfig):
     vision_trainable_stages: int = 0
     image_grid: int = 4
     vision_fine_features: bool = True
+    vision_change_features: bool = True
     lm_hidden_size: int = 192
     lm_layers: int = 4
     lm_heads: int = 4
@@ -162,6 +177,7 @@ class SCVLAConfig(OneFrameOnePose, PreTrainedConfig):
     # Co-fine-tuning: one prompt family per frame, sampled with these weights among those the frame supports.
     fast_weight: float = 1.0
     detect_weight: float = 1.0
+    detect_balance: bool = True
     cause_weight: float = 1.0
     correct_weight: float = 1.0
     literal_loss_weight: float = 0.1
@@ -175,6 +191,8 @@ class SCVLAConfig(OneFrameOnePose, PreTrainedConfig):
     # Slow system.
     slow_system: str = "model"
     resample_temperature: float = 1.0
+    detect_threshold: float = 0.5
+    expert_selection: str = "adaptive"
     correct_with: str = "model"
     expert: str = "depth"
     expert_radius: float = 0.06
@@ -220,6 +238,12 @@ class SCVLAConfig(OneFrameOnePose, PreTrainedConfig):
             raise ValueError(f"depth_unit must be 'm' or 'mm', got {self.depth_unit!r}.")
         if self.correct_with not in ("model", "candidate"):
             raise ValueError(f"correct_with={self.correct_with!r} is not one of model, candidate.")
+        if not 0.0 < self.detect_threshold < 1.0:
+            raise ValueError(f"detect_threshold must be in (0, 1), got {self.detect_threshold}.")
+        if self.expert_selection not in EXPERT_SELECTIONS:
+            raise ValueError(
+                f"expert_selection={self.expert_selection!r} is not one of {', '.join(EXPERT_SELECTIONS)}."
+            )
         if self.slow_system not in SLOW_SYSTEMS:
             raise ValueError(f"slow_system={self.slow_system!r} is not one of {', '.join(SLOW_SYSTEMS)}.")
         if self.image_grid < 1 or self.lm_layers < 1 or self.lm_hidden_size % self.lm_heads:

@@ -24,6 +24,7 @@ import logging
 import os
 import random
 import time
+from collections import Counter
 from collections.abc import Iterator
 from contextlib import contextmanager, nullcontext
 from pathlib import Path
@@ -116,6 +117,7 @@ class SCVLAPolicy(PreTrainedPolicy):
             trainable = [(n, p) for n, p in self.named_parameters() if p.requires_grad]
             self.ema = ParameterEMA(trainable, config.ema_decay)
         self._rng = random.Random(config.prompt_seed)
+        self._detect_counts: Counter[str] = Counter()
         bin_ids = [self.tokenizer.encode(str(b)) for b in range(pose_text.BIN_MIN, pose_text.BIN_MAX + 1)]
         self._bin_token_ids = [ids[0] for ids in bin_ids] if all(len(ids) == 1 for ids in bin_ids) else None
         self.slow_system: SlowSystem = make_slow_system(config.slow_system, self, make_expert(config))
@@ -297,6 +299,8 @@ class SCVLAPolicy(PreTrainedPolicy):
         gen_loss = (ce * gen_mask).sum(1) / gen_mask.sum(1).clamp(min=1)
         lit_loss = (ce * lit_mask).sum(1) / lit_mask.sum(1).clamp(min=1)
         per_frame = gen_loss + self.config.literal_loss_weight * lit_loss
+        if self.config.detect_balance and self.training:
+            per_frame = per_frame * self._detect_balance_weights(rendered, rows, families, device)
         info = self._metrics(logits, targets, gen_mask, gen_loss, lit_loss, families)
         if reduction == "none":
             full = torch.zeros(len(rendered), device=device, dtype=per_frame.dtype)
@@ -306,6 +310,23 @@ class SCVLAPolicy(PreTrainedPolicy):
         loss = per_frame.mean()
         info["loss"] = float(loss.detach())
         return loss, info
+
+    def _detect_balance_weights(
+        self, rendered: list[dict[str, Any]], rows: list[int], families: list[str], device: torch.device
+    ) -> Tensor:
+        """Per-row loss weights that give "yes" and "no" detection answers equal total weight.
+
+        Each detection row is weighted ``seen / (2 * seen[answer])`` with the answer counts of every
+        detection row trained on so far (this batch included); other families get 1.
+        """
+        answers = [
+            rendered[i][f]["answer"][0] if f == prompts.DETECT else None
+            for i, f in zip(rows, families, strict=True)
+        ]
+        self._detect_counts.update(a for a in answers if a is not None)
+        total = sum(self._detect_counts.values())
+        weights = [1.0 if a is None else total / (2.0 * self._detect_counts[a]) for a in answers]
+        return torch.as_tensor(weights, device=device)
 
     def _soft_bin_loss(self, logits: Tensor, targets: Tensor, gen_mask: Tensor, ce: Tensor) -> Tensor:
         """Replaces the loss of generated bin tokens by cross-entropy against a Gaussian over nearby bins."""
@@ -527,6 +548,7 @@ class SCVLAPolicy(PreTrainedPolicy):
             prompts=dict(trace.prompts),
             answers=dict(trace.answers),
             expert_calls=list(trace.expert_calls),
+            scores=dict(trace.scores),
             seconds=seconds,
             pose=[float(v) for v in raw],
             category=_category(batch, i),

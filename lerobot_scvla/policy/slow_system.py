@@ -3,10 +3,12 @@
 :class:`SlowSystem` is the interface (four questions); :func:`slow_step` is the episode logic the policy runs
 on every attempt after the first:
 
-1. ``detect(obs, executed pose)`` on the initial view, the end state and the executed pose — "done" sends the
-   stop action (so a wrong "yes" costs the episode, as on a real robot);
+1. ``detect(obs, executed pose)`` on the initial view, the end state and the executed pose — "done"
+   (``P(yes) >= --policy.detect_threshold``) sends the stop action (so a wrong "yes" costs the episode, as on
+   a real robot);
 2. once per episode, after the first failure: ``cause(...)`` (position / rotation / both) and
-   ``experts(cause, obs, failed pose)`` — the candidates, one per allowed correction;
+   ``experts(cause, obs, failed pose)`` — the candidates, one per allowed correction; only the experts the
+   cause calls for, unless ``--policy.expert_selection=both``;
 3. ``correct(obs, first failed pose, cause, candidate k)`` for correction ``k``; after ``max_corrections``
    corrections (or when candidates run out) the policy stops.
 
@@ -19,10 +21,11 @@ detection and cause with the env's oracle labels when the observation carries th
 
 from __future__ import annotations
 
+import math
 from abc import ABC, abstractmethod
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Protocol, override
+from typing import Any, Protocol, override
 
 import numpy as np
 import torch
@@ -33,6 +36,9 @@ from lerobot_scvla.policy.decoding import DecodeResult
 from lerobot_scvla.policy.experts import Expert, ExpertFeedback
 from lerobot_scvla.rollout_log import ExpertCall
 from lerobot_scvla.schema import ANSWERED_CAUSES, FailureCause
+
+DETECT_SCORE = "detect.p_yes"
+"""The trace's score key of the detector's probability of "done"."""
 
 
 @dataclass(frozen=True)
@@ -107,6 +113,7 @@ class SlowTrace:
     prompts: dict[str, str] = field(default_factory=dict)
     answers: dict[str, str] = field(default_factory=dict)
     expert_calls: list[ExpertCall] = field(default_factory=list)
+    scores: dict[str, float] = field(default_factory=dict)
 
 
 @dataclass
@@ -185,17 +192,33 @@ class ModelSlowSystem(SlowSystem):
         self.model = model
         self.expert = expert
 
+    def _setting(self, name: str, default: Any) -> Any:
+        return getattr(getattr(self.model, "config", None), name, default)
+
     def _ask(self, family: str, text: str, obs: SlowObservation) -> DecodeResult:
         result = self.model.ask(family, text, obs.family_images(family))
         self.trace.prompts[family] = text
         self.trace.answers[family] = result.text
         return result
 
-    @override
-    def detect(self, obs: SlowObservation, executed_pose: NDArray[np.float64]) -> bool:
+    def p_done(self, obs: SlowObservation, executed_pose: NDArray[np.float64]) -> float:
+        """The model's probability that the task is done (``yes``, renormalized over yes / no).
+
+        Recorded in the trace's scores as ``detect.p_yes``; an unparsable free answer counts as 0.
+        """
         text = prompts.render_detect_prompt(obs.task, obs.normalizer.bins(executed_pose))
         result = self._ask(prompts.DETECT, text, obs)
-        return bool(result.parsed and result.values[0] == prompts.YES)  # type: ignore[index]
+        if not result.parsed:
+            p_yes = 0.0
+        else:
+            p_chosen = math.exp(result.logprob) if self._setting("constrained_decoding", True) else 1.0
+            p_yes = p_chosen if result.values[0] == prompts.YES else 1.0 - p_chosen  # type: ignore[index]
+        self.trace.scores[DETECT_SCORE] = round(p_yes, 6)
+        return p_yes
+
+    @override
+    def detect(self, obs: SlowObservation, executed_pose: NDArray[np.float64]) -> bool:
+        return self.p_done(obs, executed_pose) >= self._setting("detect_threshold", 0.5)
 
     @override
     def cause(self, obs: SlowObservation, executed_pose: NDArray[np.float64]) -> FailureCause:
@@ -209,7 +232,8 @@ class ModelSlowSystem(SlowSystem):
     def experts(
         self, cause: FailureCause, obs: SlowObservation, failed_pose: NDArray[np.float64], n: int
     ) -> ExpertFeedback:
-        feedback = self.expert.propose(cause, obs, failed_pose, n)
+        asked = FailureCause.BOTH if self._setting("expert_selection", "adaptive") == "both" else cause
+        feedback = self.expert.propose(asked, obs, failed_pose, n)
         self.trace.expert_calls.extend(feedback.calls)
         return feedback
 
@@ -221,7 +245,7 @@ class ModelSlowSystem(SlowSystem):
         cause: FailureCause,
         candidate: NDArray[np.float64],
     ) -> NDArray[np.float64]:
-        if getattr(getattr(self.model, "config", None), "correct_with", "model") == "candidate":
+        if self._setting("correct_with", "model") == "candidate":
             # The ablation "experts correct alone": the candidate itself, the model not asked.
             self.trace.answers[prompts.CORRECT] = "candidate"
             return obs.normalizer.normalize(candidate)

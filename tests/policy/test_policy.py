@@ -33,6 +33,26 @@ def test_family_weights_select_the_prompts(dataset):
     assert "loss_fast" in info and not {"loss_detect", "loss_cause", "loss_correct"} & set(info)
 
 
+def test_detect_balance_gives_yes_and_no_equal_weight(dataset):
+    from collections import Counter
+
+    from tests.policy.conftest import frame_indices
+
+    policy, pre, _ = make_small_policy(dataset, fast_weight=0, cause_weight=0, correct_weight=0)
+    idx = frame_indices(dataset)
+    failures = [i for k, v in idx.items() if k != "success" for i in v]
+    batch = pre(raw_batch(dataset, idx["success"][:3] + failures[:1]))
+    policy.train()
+    policy.config.detect_balance = False
+    plain, _ = policy.forward(batch, reduction="none")
+    policy.config.detect_balance = True
+    policy._detect_counts = Counter()
+    balanced, _ = policy.forward(batch, reduction="none")
+    weights = torch.tensor([4 / 6, 4 / 6, 4 / 6, 4 / 2])  # 3 yes, 1 no: each class weighs half in total
+    torch.testing.assert_close(balanced.detach(), plain.detach() * weights)
+    assert policy._detect_counts == Counter({prompts.YES: 3, prompts.NO: 1})
+
+
 def test_literal_tokens_only_weigh_in_with_their_weight(dataset):
     policy, pre, _ = make_small_policy(
         dataset, literal_loss_weight=0.0, detect_weight=0, cause_weight=0, correct_weight=0

@@ -122,3 +122,70 @@ def test_pose_normalizer_round_trip():
     norm = PoseNormalizer(np.linspace(0.5, 2, 9), np.linspace(-1, 1, 9))
     x = np.random.default_rng(0).normal(size=9)
     np.testing.assert_allclose(norm.unnormalize(norm.normalize(x)), x)
+
+
+class _Answers:
+    """A prompt model that answers every prompt with a fixed answer and probability."""
+
+    def __init__(self, answer: str, probability: float, threshold: float = 0.5, selection: str = "adaptive"):
+        from types import SimpleNamespace
+
+        self.answer, self.probability = answer, probability
+        self.config = SimpleNamespace(
+            detect_threshold=threshold, expert_selection=selection, constrained_decoding=True
+        )
+
+    def ask(self, family, text, images):
+        from lerobot_scvla.policy.decoding import DecodeResult
+
+        return DecodeResult(self.answer, [self.answer], [], 1, 1, float(np.log(self.probability)))
+
+
+def _imaged_obs(seed: int = 6):
+    import torch
+
+    scene = make_scene(np.random.default_rng(seed), 32)
+    obs = _obs(scene, scene.pose)
+    obs.images = {"front": torch.zeros(3, 8, 8), "end_state": torch.zeros(3, 8, 8)}
+    return scene, obs
+
+
+@pytest.mark.parametrize(
+    ("answer", "probability", "threshold", "done", "p_yes"),
+    [
+        ("yes", 0.7, 0.5, True, 0.7),
+        ("yes", 0.7, 0.8, False, 0.7),
+        ("no", 0.9, 0.5, False, 0.1),
+        ("no", 0.6, 0.3, True, 0.4),
+    ],
+)
+def test_detection_stops_only_above_the_threshold(answer, probability, threshold, done, p_yes):
+    from lerobot_scvla.policy.slow_system import DETECT_SCORE, ModelSlowSystem
+
+    system = ModelSlowSystem(_Answers(answer, probability, threshold), RepeatExpert())
+    scene, obs = _imaged_obs()
+    system.begin()
+    assert system.detect(obs, scene.pose) is done
+    assert system.trace.scores[DETECT_SCORE] == pytest.approx(p_yes)
+
+
+class _CauseRecorder(RepeatExpert):
+    def __init__(self):
+        self.asked: list[FailureCause] = []
+
+    def propose(self, cause, obs, failed_pose, n):
+        self.asked.append(cause)
+        return super().propose(cause, obs, failed_pose, n)
+
+
+@pytest.mark.parametrize(
+    ("selection", "asked"), [("adaptive", FailureCause.ROTATION), ("both", FailureCause.BOTH)]
+)
+def test_expert_selection_both_asks_every_expert(selection, asked):
+    from lerobot_scvla.policy.slow_system import ModelSlowSystem
+
+    expert = _CauseRecorder()
+    system = ModelSlowSystem(_Answers("no", 0.9, selection=selection), expert)
+    scene, obs = _imaged_obs()
+    system.experts(FailureCause.ROTATION, obs, scene.pose, 2)
+    assert expert.asked == [asked]

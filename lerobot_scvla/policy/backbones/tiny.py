@@ -4,7 +4,9 @@
   stride-32 feature map is pooled to ``image_grid`` x ``image_grid`` tokens, each also carrying its cell's
   stride-16 features (``vision_fine_features``).
 * Projector: a two-layer MLP to the language model's width, plus a learned position per image token and a
-  learned embedding per image role (front / end state).
+  learned embedding per image role (front / end state). With ``vision_change_features``, each end-state
+  token also gets a projection of its cell's feature change since the front image of the same prompt
+  (what moved: the detection and cause prompts' evidence), through a second MLP that starts at zero.
 * Language model: a small Llama built from a ``transformers`` config (no pretrained LM is available
   offline, so it is trained fully), with the policy's own LoRA adapters on its attention projections
   (:mod:`lerobot_scvla.policy.lora`).
@@ -128,6 +130,13 @@ class TinyBackbone(VLMBackbone):
         # Start with a clear "where": 2-D sine-cosine positions, at the scale of the projected features.
         self.image_positions = nn.Parameter(POSITION_SCALE * sincos_2d(config.image_grid, width))
         self.image_roles = nn.Parameter(torch.randn(len(IMAGE_ROLES), width) * POSITION_SCALE)
+        self.change_projector: nn.Module | None = None
+        if config.vision_change_features:
+            self.change_projector = nn.Sequential(
+                nn.Linear(self.vision.out_channels, width), nn.GELU(), nn.Linear(width, width)
+            )
+            nn.init.zeros_(self.change_projector[-1].weight)
+            nn.init.zeros_(self.change_projector[-1].bias)
         self.lm = build_language_model(config, self.tokenizer.vocab_size, self.tokenizer)
         self.adapter_names: list[str] = []
         if config.lora_rank > 0:
@@ -147,19 +156,44 @@ class TinyBackbone(VLMBackbone):
         ids_t = torch.as_tensor(list(ids), dtype=torch.long, device=self.device)
         return self.lm.get_input_embeddings()(ids_t)
 
-    def encode_images(self, images: Sequence[torch.Tensor], roles: Sequence[str]) -> torch.Tensor:
-        """``n`` images -> ``(n, grid * grid, width)`` projected tokens with positions and roles."""
+    def encode_images(
+        self,
+        images: Sequence[torch.Tensor],
+        roles: Sequence[str],
+        changes: Sequence[tuple[int, int]] = (),
+    ) -> torch.Tensor:
+        """``n`` images -> ``(n, grid * grid, width)`` projected tokens with positions and roles.
+
+        Args:
+            images: ``(3, H, W)`` images.
+            roles: each image's role (:data:`IMAGE_ROLES`).
+            changes: ``(before, after)`` index pairs: image ``after``'s tokens also get the projected
+                feature change from image ``before`` (with ``vision_change_features``; ignored otherwise).
+        """
         x = torch.stack([img.to(self.device, torch.float32) for img in images])
-        tokens = self.projector(self.vision(x)) + self.image_positions
+        features = self.vision(x)
+        tokens = self.projector(features) + self.image_positions
         role_ids = torch.as_tensor([IMAGE_ROLES.index(r) for r in roles], device=self.device)
-        return tokens + self.image_roles[role_ids][:, None, :]
+        tokens = tokens + self.image_roles[role_ids][:, None, :]
+        if self.change_projector is not None and changes:
+            before, after = (torch.as_tensor(v, device=self.device) for v in zip(*changes, strict=True))
+            delta = self.change_projector(features[after] - features[before])
+            tokens = tokens.index_add(0, after, delta.to(tokens.dtype))
+        return tokens
 
     def _prefixes(
         self, images: Sequence[ImageList], prompt_ids: Sequence[Sequence[int]]
     ) -> list[torch.Tensor]:
         flat = [img for sample in images for _, img in sample]
         roles = [role for sample in images for role, _ in sample]
-        encoded = self.encode_images(flat, roles) if flat else None
+        changes, k = [], 0
+        for sample in images:
+            sample_roles = [role for role, _ in sample]
+            if prompts.FRONT_IMAGE in sample_roles and prompts.END_STATE_IMAGE in sample_roles:
+                front = k + sample_roles.index(prompts.FRONT_IMAGE)
+                changes.append((front, k + sample_roles.index(prompts.END_STATE_IMAGE)))
+            k += len(sample)
+        encoded = self.encode_images(flat, roles, changes) if flat else None
         tok = self.tokenizer
         out, k = [], 0
         for sample, ids in zip(images, prompt_ids, strict=True):
@@ -213,7 +247,12 @@ class TinyBackbone(VLMBackbone):
         adapter_ids = {id(p) for p in adapters}
         return {
             "vision": list(self._trainable_vision),
-            "projector": [*self.projector.parameters(), self.image_positions, self.image_roles],
+            "projector": [
+                *self.projector.parameters(),
+                *(self.change_projector.parameters() if self.change_projector is not None else ()),
+                self.image_positions,
+                self.image_roles,
+            ],
             "language_model": [p for p in self.lm.parameters() if id(p) not in adapter_ids],
             "adapters": adapters,
         }
