@@ -244,6 +244,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         print(f"expert calls per episode (adaptive): {slow.extra['expert_calls_per_episode']} "
               f"{slow.extra['expert_calls_per_episode_by_expert']}; "
               f"ms per decision: {slow.extra['ms_per_decision']}")  # fmt: skip
+        print(f"detection after the policy's own failures: {slow.extra['detection_after_failures']}")
         if both is not None:
             print(f"expert calls per episode (always both): {both.extra['expert_calls_per_episode']} "
                   f"{both.extra['expert_calls_per_episode_by_expert']}")  # fmt: skip

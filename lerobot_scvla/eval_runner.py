@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from lerobot_scvla.policy.train import lerobot_executable, offline_env
-from lerobot_scvla.rollout_log import PolicyAttemptRecord, read_records
+from lerobot_scvla.rollout_log import DETECTED_SUCCESS, PolicyAttemptRecord, read_records
 
 
 def lerobot_eval_executable() -> str:
@@ -186,9 +186,15 @@ def run_lerobot_eval(
 
 
 def policy_log_figures(policy_log: Path) -> dict[str, Any]:
-    """Expert calls per episode (all and by expert) and decision times by system, from a rollout log."""
+    """Figures of a policy rollout log.
+
+    Expert calls per episode (all and by expert), decision times by system, and how often detection said
+    "not done" after a failed attempt (the env ends an episode at its first success, so every later attempt
+    follows a failure; a log without decisions counts its stops as detections).
+    """
     calls: Counter[tuple[int, int]] = Counter()
     by_expert: Counter[str] = Counter()
+    detections: list[bool] = []
     episodes: set[tuple[int, int]] = set()
     times: dict[str, list[float]] = defaultdict(list)
     episode = -1
@@ -202,8 +208,17 @@ def policy_log_figures(policy_log: Path) -> dict[str, Any]:
         calls[key] += len(r.expert_calls)
         by_expert.update(c.expert for c in r.expert_calls)
         times[r.system].append(r.seconds)
+        if (
+            r.attempt > 0 and "detect" in r.prompts
+        ):  # the env ends an episode at success: this followed a failure
+            said_done = r.decision == DETECTED_SUCCESS or (not r.decision and r.system == "stop")
+            detections.append(not said_done)
     n = max(1, len(episodes))
     return {
+        "detection_after_failures": {
+            "asked": len(detections),
+            "said_not_done": round(float(np.mean(detections)), 4) if detections else None,
+        },
         "expert_calls_per_episode": round(sum(calls.values()) / n, 3),
         "expert_calls_per_episode_by_expert": {k: round(v / n, 3) for k, v in sorted(by_expert.items())},
         "ms_per_decision": {k: round(1000 * float(np.mean(v)), 1) for k, v in times.items() if v},
@@ -213,11 +228,12 @@ def policy_log_figures(policy_log: Path) -> dict[str, Any]:
 def format_table(results: Sequence[EvalResult]) -> str:
     """A plain-text table: one row per run, success overall and per category."""
     categories = sorted({c for r in results for c in r.per_category})
-    head = f"{'policy':<22}{'success':>9}{'attempts/ep':>13}  " + " ".join(
+    width = max([22, *(len(r.name) + 2 for r in results)])
+    head = f"{'policy':<{width}}{'success':>9}{'attempts/ep':>13}  " + " ".join(
         f"{c[:10]:>10}" for c in categories
     )
     rows = [head]
     for r in results:
         per = " ".join(f"{r.per_category.get(c, float('nan')):>10.0%}" for c in categories)
-        rows.append(f"{r.name:<22}{r.success:>9.1%}{r.attempts / max(1, r.n_episodes):>13.2f}  {per}")
+        rows.append(f"{r.name:<{width}}{r.success:>9.1%}{r.attempts / max(1, r.n_episodes):>13.2f}  {per}")
     return "\n".join(rows)

@@ -19,6 +19,10 @@ SCHEMA_VERSION = 1
 System = Literal["fast", "slow", "fast_resample", "stop", "other"]
 
 
+DETECTED_SUCCESS = "detected success"
+"""A policy record's decision when its detector judged the task done (and it sent the stop action)."""
+
+
 @dataclass
 class EnvAttemptRecord:
     """The env's half of one attempt.
@@ -76,6 +80,8 @@ class PolicyAttemptRecord:
         answers: the model's answer to each prompt, same keys.
         expert_calls: expert queries made for this attempt.
         scores: the model's probabilities behind yes / no answers (``detect.p_yes``).
+        decision: why this pose: ``fast pose``, ``resample k``, ``correction k``, ``detected success``,
+            ``out of corrections``, ``out of candidates`` or ``out of resamples``.
         seconds: wall time of the whole decision.
         pose: the pose the policy sent (camera frame, unnormalized).
         category: the scene's category when the env tells it (``observation.scene.category``), else ``""``.
@@ -88,6 +94,7 @@ class PolicyAttemptRecord:
     answers: dict[str, str] = field(default_factory=dict)
     expert_calls: list[ExpertCall] = field(default_factory=list)
     scores: dict[str, float] = field(default_factory=dict)
+    decision: str = ""
     seconds: float = 0.0
     pose: list[float] = field(default_factory=list)
     category: str = ""

@@ -87,12 +87,19 @@ def test_demo_runs_its_stages(tmp_path, render_device):
     for name in ("scvla", "constant", "act"):
         assert (Path(summary["train"][name]["checkpoint"]) / "model.safetensors").is_file()
     runs = {k: v for k, v in summary["evaluate"].items() if isinstance(v, dict) and "success" in v}
+    both_name = "SC-VLA fast+slow x1 (both experts)"
     assert set(runs) == {
-        "constant pose", "ACT (LeRobot)", "Experts (scvla_experts)", "SC-VLA fast", "SC-VLA fast+slow x1"
+        "constant pose", "ACT (LeRobot)", "Experts (scvla_experts)", "SC-VLA fast", "SC-VLA fast+slow x1",
+        both_name,
     }  # fmt: skip
-    slow = runs["SC-VLA fast+slow x1"]
+    slow, both = runs["SC-VLA fast+slow x1"], runs[both_name]
     assert slow["expert"] == "learned" and slow["expert_calls_per_episode"] >= 0
     assert "fast" in slow["ms_per_decision"]
+    # The same scenes, first attempts and diagnoses: asking both experts never makes fewer calls.
+    assert both["expert_calls_per_episode"] >= slow["expert_calls_per_episode"]
+    if both["expert_calls_per_episode"] > 0:
+        by_expert = both["expert_calls_per_episode_by_expert"]
+        assert by_expert["position"] == by_expert["rotation"]  # every query asks both
     for name, run in runs.items():
         assert run["n_episodes"] == 4 and set(run["per_category"]) == {"Laptop", "Box"}, name
         assert 0.0 <= run["success"] <= 1.0

@@ -463,13 +463,16 @@ class SCVLAPolicy(PreTrainedPolicy):
             trace.prompts[prompts.FAST] = text
             trace.answers[prompts.FAST] = result.text
             pose, system = self._pose_from_answer(result), ("fast" if attempt <= 0 else "fast_resample")
+            trace.decision = "fast pose" if attempt <= 0 else f"resample {attempt}"
         elif resample:
             pose, system = np.full(9, np.nan), "stop"
+            trace.decision = "out of resamples"
         else:
             obs = self.slow_observation(batch, i, attempt)
             decision = slow_step(self.slow_system, obs, self._episodes[i], self.config.max_corrections)
             pose = decision.pose if decision.pose is not None else np.full(9, np.nan)
             system = "slow" if decision.pose is not None else "stop"
+            trace.decision = decision.reason
         if self.config.rollout_log:
             self._log(batch, i, attempt, system, trace, pose, time.perf_counter() - start)
         return pose
@@ -549,6 +552,7 @@ class SCVLAPolicy(PreTrainedPolicy):
             answers=dict(trace.answers),
             expert_calls=list(trace.expert_calls),
             scores=dict(trace.scores),
+            decision=trace.decision,
             seconds=seconds,
             pose=[float(v) for v in raw],
             category=_category(batch, i),

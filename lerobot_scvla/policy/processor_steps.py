@@ -119,9 +119,19 @@ class ResizeImagesStep(ProcessorStep):
         return out
 
 
+class _SameFeatures(ProcessorStep):
+    """A step that changes values, not the pipeline's features (shapes and keys)."""
+
+    @override
+    def transform_features(
+        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
+    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
+        return features
+
+
 @ProcessorStepRegistry.register(name="scvla_pack_poses")
 @dataclass
-class PackPosesStep(ProcessorStep):
+class PackPosesStep(_SameFeatures):
     """Stacks ``[action, zeros, ones, attempt pose, candidates...]`` in the action slot (before normalizing).
 
     Attributes:
@@ -175,16 +185,10 @@ class PackPosesStep(ProcessorStep):
     def get_config(self) -> dict[str, Any]:
         return {"attempt_key": self.attempt_key, "candidates_key": self.candidates_key}
 
-    @override
-    def transform_features(
-        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
-    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
-        return features
-
 
 @ProcessorStepRegistry.register(name="scvla_unpack_poses")
 @dataclass
-class UnpackPosesStep(ProcessorStep):
+class UnpackPosesStep(_SameFeatures):
     """Undoes :class:`PackPosesStep` after the normalizer and exposes the normalized poses and affine map."""
 
     @override
@@ -209,12 +213,6 @@ class UnpackPosesStep(ProcessorStep):
         new[TransitionKey.OBSERVATION] = obs
         new[TransitionKey.COMPLEMENTARY_DATA] = comp
         return new
-
-    @override
-    def transform_features(
-        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
-    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
-        return features
 
 
 def quantize_tensor(x: torch.Tensor) -> np.ndarray:
@@ -257,7 +255,7 @@ def _tasks(comp: dict[str, Any], batch: int) -> list[str]:
 
 @ProcessorStepRegistry.register(name="scvla_prompt_processor")
 @dataclass
-class PromptStep(ProcessorStep):
+class PromptStep(_SameFeatures):
     """Renders each frame's prompt families (and answers where labels exist) from its numeric facts.
 
     Which families a frame gets:
@@ -357,16 +355,10 @@ class PromptStep(ProcessorStep):
     def get_config(self) -> dict[str, Any]:
         return {"end_state_key": self.end_state_key}
 
-    @override
-    def transform_features(
-        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
-    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
-        return features
-
 
 @ProcessorStepRegistry.register(name="scvla_stop_pose")
 @dataclass
-class StopPoseStep(ProcessorStep):
+class StopPoseStep(_SameFeatures):
     """After unnormalizing: NaN rows (the policy's "done, stop") -> the stop pose; other rows orthonormalized.
 
     Attributes:
@@ -401,12 +393,6 @@ class StopPoseStep(ProcessorStep):
     @override
     def get_config(self) -> dict[str, Any]:
         return {"orthonormalize": self.orthonormalize}
-
-    @override
-    def transform_features(
-        self, features: dict[PipelineFeatureType, dict[str, PolicyFeature]]
-    ) -> dict[PipelineFeatureType, dict[str, PolicyFeature]]:
-        return features
 
 
 __all__ = [

@@ -34,7 +34,7 @@ from numpy.typing import NDArray
 from lerobot_scvla import pose_text, prompts
 from lerobot_scvla.policy.decoding import DecodeResult
 from lerobot_scvla.policy.experts import Expert, ExpertFeedback
-from lerobot_scvla.rollout_log import ExpertCall
+from lerobot_scvla.rollout_log import DETECTED_SUCCESS, ExpertCall
 from lerobot_scvla.schema import ANSWERED_CAUSES, FailureCause
 
 DETECT_SCORE = "detect.p_yes"
@@ -114,6 +114,7 @@ class SlowTrace:
     answers: dict[str, str] = field(default_factory=dict)
     expert_calls: list[ExpertCall] = field(default_factory=list)
     scores: dict[str, float] = field(default_factory=dict)
+    decision: str = ""
 
 
 @dataclass
@@ -292,7 +293,7 @@ def slow_step(
         raise ValueError("A later attempt needs the executed pose (observation.attempt.pose).")
     if system.detect(obs, obs.executed_pose):
         state.stopped = True
-        return SlowDecision(None, "detected success")
+        return SlowDecision(None, DETECTED_SUCCESS)
     if state.corrections >= max_corrections:
         state.stopped = True
         return SlowDecision(None, "out of corrections")

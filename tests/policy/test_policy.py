@@ -96,6 +96,9 @@ def test_select_action_fast_then_slow_then_stop(dataset, tmp_path):
     assert torch.equal(post(act), torch.zeros(2, 9))
     records = [r for r in read_records(log) if isinstance(r, PolicyAttemptRecord)]
     assert [r.system for r in records] == ["fast"] * 2 + ["slow"] * 4 + ["stop"] * 2
+    assert [r.decision for r in records] == (
+        ["fast pose"] * 2 + ["correction 1"] * 2 + ["correction 2"] * 2 + ["out of corrections"] * 2
+    )
     assert prompts.CORRECT in records[2].prompts and records[2].expert_calls
     policy.reset()
     assert policy._episodes == {}
@@ -117,6 +120,7 @@ def test_fast_resample_samples_the_fast_prompt_within_the_budget(dataset, tmp_pa
     assert len({tuple(a[0].tolist()) for a in acts[:3]}) >= 2  # sampled at temperature 5: poses differ
     records = [r for r in read_records(log) if isinstance(r, PolicyAttemptRecord)]
     assert [r.system for r in records] == ["fast", "fast_resample", "fast_resample", "stop"]
+    assert [r.decision for r in records] == ["fast pose", "resample 1", "resample 2", "out of resamples"]
     assert all(set(r.prompts) == {prompts.FAST} for r in records[:3])
 
 

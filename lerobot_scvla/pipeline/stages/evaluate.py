@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from lerobot_scvla.pipeline.stage import RunContext, stage
@@ -21,6 +22,10 @@ class EvaluateStageConfig:
         correct_with: ``candidate`` (the expert's candidate is sent as it is) or ``model`` (the correction
             prompt). At the demo's scale the correction prompt is undertrained and the candidate does better
             (docs/evaluation.md), hence the default.
+        expert_selection: ``adaptive`` (the experts the diagnosed cause calls for) or ``both``
+            (``--policy.expert_selection``).
+        compare_both_experts: also run fast + slow with ``--policy.expert_selection=both`` (always ask the
+            position and the rotation experts), for the expert calls it costs and the success it buys.
         image_size: the env's image size (default: the build stage's).
     """
 
@@ -28,6 +33,8 @@ class EvaluateStageConfig:
     expert: str = "auto"
     expert_path: str = ""
     correct_with: str = "candidate"
+    expert_selection: str = "adaptive"
+    compare_both_experts: bool = True
     image_size: int | None = None
 
 
@@ -52,51 +59,53 @@ def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
     n = build["test_scenes"]
     expert_path = cfg.expert_path or (ctx.results.get("experts") or {}).get("expert_path", "")
     expert = cfg.expert if cfg.expert != "auto" else ("learned" if expert_path else "depth")
-    runs: list[tuple[str, list[str], EnvFlags]] = []
+    runs: list[tuple[str, list[str], EnvFlags, Path | None]] = []
     if "constant" in train:
-        runs.append(("constant pose", [f"--policy.path={train['constant']['checkpoint']}"], fast))
+        runs.append(("constant pose", [f"--policy.path={train['constant']['checkpoint']}"], fast, None))
     if "act" in train:
-        runs.append(("ACT (LeRobot)", [f"--policy.path={train['act']['checkpoint']}"], fast))
+        runs.append(("ACT (LeRobot)", [f"--policy.path={train['act']['checkpoint']}"], fast, None))
     if expert_path:
-        runs.append(
-            (
-                "Experts (scvla_experts)",
-                ["--policy.type=scvla_experts", f"--policy.expert_path={expert_path}"],
-                fast,
-            )
-        )
+        experts_args = ["--policy.type=scvla_experts", f"--policy.expert_path={expert_path}"]
+        runs.append(("Experts (scvla_experts)", experts_args, fast, None))
     if "scvla" in train:
         ckpt = train["scvla"]["checkpoint"]
-        runs.append(("SC-VLA fast", [f"--policy.path={ckpt}", "--policy.max_corrections=0"], fast))
+        runs.append(("SC-VLA fast", [f"--policy.path={ckpt}", "--policy.max_corrections=0"], fast, None))
         if cfg.max_corrections > 0:
             slow_env = EnvFlags(**{**fast.__dict__, "max_attempts": cfg.max_corrections + 1})
-            runs.append((
-                f"SC-VLA fast+slow x{cfg.max_corrections}",
-                [f"--policy.path={ckpt}", f"--policy.max_corrections={cfg.max_corrections}",
-                 f"--policy.expert={expert}", f"--policy.correct_with={cfg.correct_with}",
-                 *([f"--policy.expert_path={expert_path}"] if expert == "learned" else []),
-                 f"--policy.rollout_log={here / 'fast_slow_policy.jsonl'}"],
-                slow_env,
-            ))  # fmt: skip
-    (here / "fast_slow_policy.jsonl").unlink(missing_ok=True)
+            slow_args = [
+                f"--policy.path={ckpt}", f"--policy.max_corrections={cfg.max_corrections}",
+                f"--policy.expert={expert}", f"--policy.correct_with={cfg.correct_with}",
+                *([f"--policy.expert_path={expert_path}"] if expert == "learned" else []),
+            ]  # fmt: skip
+            selections = [cfg.expert_selection]
+            if cfg.compare_both_experts and cfg.expert_selection != "both":
+                selections.append("both")
+            for selection in selections:
+                suffix = "" if selection == cfg.expert_selection else f" ({selection} experts)"
+                log = here / f"fast_slow_{selection}_policy.jsonl"
+                log.unlink(missing_ok=True)
+                args = [*slow_args, f"--policy.expert_selection={selection}", f"--policy.rollout_log={log}"]
+                runs.append((f"SC-VLA fast+slow x{cfg.max_corrections}{suffix}", args, slow_env, log))
     results = []
-    for name, policy_args, env in runs:
-        slug = name.split(" (")[0].lower().replace(" ", "_").replace("+", "_")
+    for name, policy_args, env, log in runs:
+        slug = name.lower().replace(" (", "_").replace(")", "").replace(" ", "_").replace("+", "_")
         result = run_lerobot_eval(name, [*policy_args, "--policy.device=cpu"], env, n, here / slug)
-        if name.startswith("SC-VLA fast+slow"):
-            result.extra.update(policy_log_figures(here / "fast_slow_policy.jsonl"))
+        if log is not None:
+            result.extra.update(policy_log_figures(log))
             result.extra["expert"] = expert
-            print(f"    expert calls per episode: {result.extra['expert_calls_per_episode']}, "
+            result.extra["policy_log"] = str(log)
+            print(f"    expert calls per episode: {result.extra['expert_calls_per_episode']} "
+                  f"{result.extra['expert_calls_per_episode_by_expert']}, "
                   f"ms per decision: {result.extra['ms_per_decision']}")  # fmt: skip
-        print(f"  {name:<28} {result.success:6.1%} of {result.n_episodes} episodes ({result.seconds:.0f} s)")
+        print(f"  {name:<36} {result.success:6.1%} of {result.n_episodes} episodes ({result.seconds:.0f} s)")
         results.append(result)
     table = format_table(results)
     (here / "table.txt").write_text(table + "\n")
     print(table)
     out: dict[str, Any] = {r.name: r.summary() for r in results}
-    slow = [r for r in results if r.name.startswith("SC-VLA fast+slow")]
+    slow = [r for r in results if "policy_log" in r.extra]
     if slow:
         out["fast_slow_env_log"] = str(slow[0].env_log)
-        out["fast_slow_policy_log"] = str(here / "fast_slow_policy.jsonl")
+        out["fast_slow_policy_log"] = slow[0].extra["policy_log"]
         out["image_size"] = size
     return out
