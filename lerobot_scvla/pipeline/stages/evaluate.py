@@ -90,14 +90,15 @@ def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
     for name, policy_args, env, log in runs:
         slug = name.lower().replace(" (", "_").replace(")", "").replace(" ", "_").replace("+", "_")
         result = run_lerobot_eval(name, [*policy_args, "--policy.device=cpu"], env, n, here / slug)
+        print(f"  {name:<36} {result.success:6.1%} of {result.n_episodes} episodes ({result.seconds:.0f} s)")
         if log is not None:
             result.extra.update(policy_log_figures(log))
             result.extra["expert"] = expert
             result.extra["policy_log"] = str(log)
             print(f"    expert calls per episode: {result.extra['expert_calls_per_episode']} "
-                  f"{result.extra['expert_calls_per_episode_by_expert']}, "
+                  f"{result.extra['expert_calls_per_episode_by_expert']}; detection after failures: "
+                  f"{result.extra['detection_after_failures']}; "
                   f"ms per decision: {result.extra['ms_per_decision']}")  # fmt: skip
-        print(f"  {name:<36} {result.success:6.1%} of {result.n_episodes} episodes ({result.seconds:.0f} s)")
         results.append(result)
     table = format_table(results)
     (here / "table.txt").write_text(table + "\n")
