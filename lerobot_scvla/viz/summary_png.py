@@ -29,6 +29,8 @@ from lerobot_scvla.viz.geometry import (
 from lerobot_scvla.viz.views import AttemptView, CameraFrame, EpisodeView
 
 MAX_END_STATES = 5
+MAX_TEXT_ROWS = 24
+"""Rows of monospace text the prompts panel holds at its size and font."""
 MAX_CLOUD_POINTS = 5000
 _TEXT_WIDTH = 150
 
@@ -281,6 +283,17 @@ def _text_lines(view: EpisodeView) -> list[str]:
     return lines
 
 
+def panel_rows(lines: list[str], limit: int = MAX_TEXT_ROWS) -> list[str]:
+    """The text panel's rows, at most ``limit`` (more would run into the legend).
+
+    Wrapped lines count as the rows they take; when some are left out, the last row says how many.
+    """
+    rows = "\n".join(lines).split("\n")
+    if len(rows) <= limit:
+        return rows
+    return [*rows[: limit - 1], f"... {len(rows) - limit + 1} more lines in the recording"]
+
+
 def _legend(fig) -> None:
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
@@ -335,11 +348,11 @@ def plot_summary(view: EpisodeView, out_path: str | Path, *, dpi: int = 110) -> 
     ax_bars, ax_text = bottom.subplots(1, 2, width_ratios=[1.0, 3.2])
     _bars_panel(ax_bars, view)
     ax_text.axis("off")
-    lines = _text_lines(view)[:30]
+    rows = panel_rows(_text_lines(view))
     ax_text.text(
         0.0,
         1.0,
-        "\n".join(lines),
+        "\n".join(rows),
         va="top",
         ha="left",
         family="monospace",

@@ -196,3 +196,11 @@ def test_a_stop_action_ends_the_timeline_without_arrows(tmp_path):
     assert not any(e.startswith("/" + paths.pose_3d("attempt_1")) for e in rrd.entities)
     doc = rrd[paths.ATTEMPT_TEXT, "TextDocument:text"].at(paths.ATTEMPT_TIMELINE, 1)[0]
     assert "stop system — stopped" in doc and "→ `yes`" in doc
+
+
+def test_png_text_panel_stops_before_the_legend():
+    from lerobot_scvla.viz.summary_png import panel_rows
+
+    assert panel_rows(["a", "b\nc"], limit=3) == ["a", "b", "c"]
+    rows = panel_rows([f"line {i}\n  wrapped" for i in range(20)], limit=10)
+    assert len(rows) == 10 and rows[-1] == "... 31 more lines in the recording"
