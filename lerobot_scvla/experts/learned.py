@@ -23,6 +23,7 @@ camera ray (the position expert gives none).
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, override
@@ -176,11 +177,18 @@ class LearnedExpert(Expert):
         calls.append(_call("rotation", [f.pose for f in flat], [f.score for f in flat], "pca_box", start))
         return frames
 
-    # ------------------------------------------------------------------------------------- interface
-    def zero_shot(self, view: RGBDView, n: int) -> ExpertFeedback:
-        """``n`` poses from the view alone: position -> reasoning -> rotation (the paper's "Experts")."""
-        calls: list[ExpertCall] = []
-        chosen, _ = self.contacts(view, n, calls)
+    def _framed(
+        self,
+        view: RGBDView,
+        chosen: ContactPoints,
+        fallback: Callable[[NDArray[np.float64]], NDArray[np.float64]],
+        calls: list[ExpertCall],
+    ) -> ExpertFeedback:
+        """A pose at each chosen point with the rotation expert's frame there.
+
+        Where no surface patch fits, ``fallback(point)`` gives the pose. Each pose scores the point's score
+        times the frame's (half the point's without a frame).
+        """
         frames = self.rotations(view, [tuple(map(int, p)) for p in chosen.pixels], 1, calls)
         poses, scores = [], []
         for i, fs in enumerate(frames):
@@ -188,10 +196,17 @@ class LearnedExpert(Expert):
                 poses.append(fs[0].pose)
                 scores.append(float(chosen.scores[i]) * (0.5 + 0.5 * fs[0].score))
             else:
-                poses.append(_ray_pose(chosen.points[i]))
+                poses.append(fallback(np.asarray(chosen.points[i], dtype=np.float64)))
                 scores.append(float(chosen.scores[i]) * 0.5)
         arr = np.asarray(poses, dtype=np.float64).reshape(-1, pose_lib.POSE_DIM)
         return ExpertFeedback(arr, np.asarray(scores, dtype=np.float64), calls)
+
+    # ------------------------------------------------------------------------------------- interface
+    def zero_shot(self, view: RGBDView, n: int) -> ExpertFeedback:
+        """``n`` poses from the view alone: position -> reasoning -> rotation (the paper's "Experts")."""
+        calls: list[ExpertCall] = []
+        chosen, _ = self.contacts(view, n, calls)
+        return self._framed(view, chosen, _ray_pose, calls)
 
     @override
     def propose(
@@ -226,15 +241,7 @@ class LearnedExpert(Expert):
                 np.concatenate([p, failed[pose_lib.UP], failed[pose_lib.FORWARD]]) for p in chosen.points
             ]
             return ExpertFeedback(np.asarray(poses).reshape(-1, 9), chosen.scores.copy(), calls)
-        frames = self.rotations(view, [tuple(map(int, p)) for p in chosen.pixels], 1, calls)
-        poses, scores = [], []
-        for i, fs in enumerate(frames):
-            if fs:
-                poses.append(fs[0].pose)
-                scores.append(float(chosen.scores[i]) * (0.5 + 0.5 * fs[0].score))
-            else:  # no patch to fit: keep the failed rotation at the new point
-                poses.append(
-                    np.concatenate([chosen.points[i], failed[pose_lib.UP], failed[pose_lib.FORWARD]])
-                )
-                scores.append(float(chosen.scores[i]) * 0.5)
-        return ExpertFeedback(np.asarray(poses).reshape(-1, 9), np.asarray(scores), calls)
+        # Where there is no patch to fit, keep the failed rotation at the new point.
+        return self._framed(
+            view, chosen, lambda p: np.concatenate([p, failed[pose_lib.UP], failed[pose_lib.FORWARD]]), calls
+        )
