@@ -29,7 +29,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
-from lerobot_scvla.eval_runner import EnvFlags, EvalResult, format_table, policy_log_figures, run_lerobot_eval
+from lerobot_scvla.eval_runner import EnvFlags, EvalResult, format_table, run_lerobot_eval
 from lerobot_scvla.rollout_log import EnvAttemptRecord, read_records
 from lerobot_scvla.schema import ANSWERED_CAUSES, FailureCause
 
@@ -198,27 +198,19 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         runs: list[EvalResult] = []
         fast = [*base, "--policy.max_corrections=0"]
         runs.append(run_lerobot_eval("Fast", fast, env1, args.episodes, work / f"{split_name}_fast"))
-        log = work / f"{split_name}_slow_policy.jsonl"
-        log.unlink(missing_ok=True)
         slow = run_lerobot_eval(
-            f"Fast+Slow x{n_max}",
-            [*base, f"--policy.max_corrections={n_max}", f"--policy.rollout_log={log}"],
-            env_slow, args.episodes, work / f"{split_name}_slow",
+            f"Fast+Slow x{n_max}", [*base, f"--policy.max_corrections={n_max}"],
+            env_slow, args.episodes, work / f"{split_name}_slow", policy_log=True,
         )  # fmt: skip
-        slow.extra.update(policy_log_figures(log))
         slow.extra["success_within_corrections"] = success_by_corrections(slow.env_log)
         runs.append(slow)
         both = None
         if not args.no_both_experts:
-            both_log = work / f"{split_name}_slow_both_policy.jsonl"
-            both_log.unlink(missing_ok=True)
             both = run_lerobot_eval(
                 f"Fast+Slow x{n_max} (both experts)",
-                [*base, f"--policy.max_corrections={n_max}", "--policy.expert_selection=both",
-                 f"--policy.rollout_log={both_log}"],
-                env_slow, args.episodes, work / f"{split_name}_slow_both",
+                [*base, f"--policy.max_corrections={n_max}", "--policy.expert_selection=both"],
+                env_slow, args.episodes, work / f"{split_name}_slow_both", policy_log=True,
             )  # fmt: skip
-            both.extra.update(policy_log_figures(both_log))
             runs.append(both)
         runs.append(
             run_lerobot_eval(

@@ -148,6 +148,7 @@ def run_lerobot_eval(
     seed: int = 0,
     batch_size: int = 1,
     timeout: float | None = None,
+    policy_log: bool = False,
 ) -> EvalResult:
     """Runs ``lerobot-eval`` and reads its results.
 
@@ -160,6 +161,8 @@ def run_lerobot_eval(
         seed: ``lerobot-eval --seed`` (episode ``i`` of a category is its test scene ``seed + i``).
         batch_size: parallel envs (SC-VLA's slow system wants 1).
         timeout: seconds before the run is killed.
+        policy_log: also have the policy write its rollout log (``--policy.rollout_log``, beside the env
+            log) and put its :func:`policy_log_figures` and path (``policy_log``) in the result's ``extra``.
 
     Raises:
         RuntimeError: with the log's tail when ``lerobot-eval`` fails.
@@ -169,6 +172,10 @@ def run_lerobot_eval(
     output_dir = Path(output_dir)
     env_log = output_dir.with_name(output_dir.name + "_env.jsonl")
     env_log.unlink(missing_ok=True)
+    policy_log_path = output_dir.with_name(output_dir.name + "_policy.jsonl")
+    if policy_log:
+        policy_log_path.unlink(missing_ok=True)
+        policy_args = [*policy_args, f"--policy.rollout_log={policy_log_path}"]
     cmd = eval_command(policy_args, env, n_episodes, output_dir, env_log, seed, batch_size)
     start = time.time()
     proc = subprocess.run(
@@ -182,7 +189,11 @@ def run_lerobot_eval(
     attempts = sum(
         1 for r in read_records(env_log) if isinstance(r, EnvAttemptRecord) and not r.stopped
     ) if env_log.is_file() else 0  # fmt: skip
-    return EvalResult(name, cmd, output_dir, env_log, per_category, episodes, success, attempts, seconds)
+    result = EvalResult(name, cmd, output_dir, env_log, per_category, episodes, success, attempts, seconds)
+    if policy_log:
+        result.extra.update(policy_log_figures(policy_log_path))
+        result.extra["policy_log"] = str(policy_log_path)
+    return result
 
 
 def policy_log_figures(policy_log: Path) -> dict[str, Any]:

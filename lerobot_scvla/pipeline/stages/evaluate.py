@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 from lerobot_scvla.pipeline.stage import RunContext, stage
@@ -41,7 +40,7 @@ class EvaluateStageConfig:
 @stage("evaluate", order=60)
 def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
     """Evaluate every trained policy with lerobot-eval on the test scenes and print success side by side."""
-    from lerobot_scvla.eval_runner import EnvFlags, format_table, policy_log_figures, run_lerobot_eval
+    from lerobot_scvla.eval_runner import EnvFlags, format_table, run_lerobot_eval
 
     build, train = ctx.results.get("build"), ctx.results.get("train")
     if not build or not train:
@@ -59,17 +58,17 @@ def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
     n = build["test_scenes"]
     expert_path = cfg.expert_path or (ctx.results.get("experts") or {}).get("expert_path", "")
     expert = cfg.expert if cfg.expert != "auto" else ("learned" if expert_path else "depth")
-    runs: list[tuple[str, list[str], EnvFlags, Path | None]] = []
+    runs: list[tuple[str, list[str], EnvFlags, bool]] = []
     if "constant" in train:
-        runs.append(("constant pose", [f"--policy.path={train['constant']['checkpoint']}"], fast, None))
+        runs.append(("constant pose", [f"--policy.path={train['constant']['checkpoint']}"], fast, False))
     if "act" in train:
-        runs.append(("ACT (LeRobot)", [f"--policy.path={train['act']['checkpoint']}"], fast, None))
+        runs.append(("ACT (LeRobot)", [f"--policy.path={train['act']['checkpoint']}"], fast, False))
     if expert_path:
         experts_args = ["--policy.type=scvla_experts", f"--policy.expert_path={expert_path}"]
-        runs.append(("Experts (scvla_experts)", experts_args, fast, None))
+        runs.append(("Experts (scvla_experts)", experts_args, fast, False))
     if "scvla" in train:
         ckpt = train["scvla"]["checkpoint"]
-        runs.append(("SC-VLA fast", [f"--policy.path={ckpt}", "--policy.max_corrections=0"], fast, None))
+        runs.append(("SC-VLA fast", [f"--policy.path={ckpt}", "--policy.max_corrections=0"], fast, False))
         if cfg.max_corrections > 0:
             slow_env = EnvFlags(**{**fast.__dict__, "max_attempts": cfg.max_corrections + 1})
             slow_args = [
@@ -82,19 +81,17 @@ def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
                 selections.append("both")
             for selection in selections:
                 suffix = "" if selection == cfg.expert_selection else f" ({selection} experts)"
-                log = here / f"fast_slow_{selection}_policy.jsonl"
-                log.unlink(missing_ok=True)
-                args = [*slow_args, f"--policy.expert_selection={selection}", f"--policy.rollout_log={log}"]
-                runs.append((f"SC-VLA fast+slow x{cfg.max_corrections}{suffix}", args, slow_env, log))
+                args = [*slow_args, f"--policy.expert_selection={selection}"]
+                runs.append((f"SC-VLA fast+slow x{cfg.max_corrections}{suffix}", args, slow_env, True))
     results = []
-    for name, policy_args, env, log in runs:
+    for name, policy_args, env, logged in runs:
         slug = name.lower().replace(" (", "_").replace(")", "").replace(" ", "_").replace("+", "_")
-        result = run_lerobot_eval(name, [*policy_args, "--policy.device=cpu"], env, n, here / slug)
+        result = run_lerobot_eval(
+            name, [*policy_args, "--policy.device=cpu"], env, n, here / slug, policy_log=logged
+        )
         print(f"  {name:<36} {result.success:6.1%} of {result.n_episodes} episodes ({result.seconds:.0f} s)")
-        if log is not None:
-            result.extra.update(policy_log_figures(log))
+        if logged:
             result.extra["expert"] = expert
-            result.extra["policy_log"] = str(log)
             print(f"    expert calls per episode: {result.extra['expert_calls_per_episode']} "
                   f"{result.extra['expert_calls_per_episode_by_expert']}; detection after failures: "
                   f"{result.extra['detection_after_failures']}; "
