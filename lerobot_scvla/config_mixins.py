@@ -6,7 +6,17 @@ properties and presets fill LeRobot's abstract ones.
 
 from __future__ import annotations
 
+from lerobot.configs import NormalizationMode
 from lerobot.optim import AdamConfig
+
+
+def no_normalization() -> dict[str, NormalizationMode]:
+    """The ``normalization_mapping`` of a policy that reads images and writes poses as they are."""
+    return {
+        "VISUAL": NormalizationMode.IDENTITY,
+        "STATE": NormalizationMode.IDENTITY,
+        "ACTION": NormalizationMode.IDENTITY,
+    }
 
 
 class OneFrameOnePose:

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 from lerobot.configs import NormalizationMode, PreTrainedConfig
 
-from lerobot_scvla.config_mixins import NothingToTrain, OneFrameOnePose
+from lerobot_scvla.config_mixins import NothingToTrain, OneFrameOnePose, no_normalization
 from lerobot_scvla.experts.reasoning import ReasoningExpertConfig
 from lerobot_scvla.experts.rotation import RotationExpertConfig
 
@@ -39,13 +39,7 @@ class ExpertsPoseConfig(NothingToTrain, OneFrameOnePose, PreTrainedConfig):
     reasoning: ReasoningExpertConfig = field(default_factory=ReasoningExpertConfig)
     rollout_log: str = ""
     n_obs_steps: int = 1
-    normalization_mapping: dict[str, NormalizationMode] = field(
-        default_factory=lambda: {
-            "VISUAL": NormalizationMode.IDENTITY,
-            "STATE": NormalizationMode.IDENTITY,
-            "ACTION": NormalizationMode.IDENTITY,
-        }
-    )
+    normalization_mapping: dict[str, NormalizationMode] = field(default_factory=no_normalization)
 
     def __post_init__(self) -> None:
         super().__post_init__()

@@ -6,7 +6,7 @@ from dataclasses import dataclass, field
 
 from lerobot.configs import NormalizationMode, PreTrainedConfig
 
-from lerobot_scvla.config_mixins import NothingToTrain, OneFrameOnePose
+from lerobot_scvla.config_mixins import NothingToTrain, OneFrameOnePose, no_normalization
 
 
 @PreTrainedConfig.register_subclass("scvla_replay")
@@ -24,13 +24,7 @@ class ReplayPoseConfig(NothingToTrain, OneFrameOnePose, PreTrainedConfig):
 
     poses_file: str = ""
     n_obs_steps: int = 1
-    normalization_mapping: dict[str, NormalizationMode] = field(
-        default_factory=lambda: {
-            "VISUAL": NormalizationMode.IDENTITY,
-            "STATE": NormalizationMode.IDENTITY,
-            "ACTION": NormalizationMode.IDENTITY,
-        }
-    )
+    normalization_mapping: dict[str, NormalizationMode] = field(default_factory=no_normalization)
 
     def validate_features(self) -> None:
         """Needs the env's scene and attempt indices."""

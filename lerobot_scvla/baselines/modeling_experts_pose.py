@@ -9,9 +9,10 @@ from typing import Any
 import numpy as np
 import torch
 from lerobot.policies.pretrained import PreTrainedPolicy
-from torch import Tensor, nn
+from torch import Tensor
 
 from lerobot_scvla.baselines.configuration_experts_pose import ExpertsPoseConfig
+from lerobot_scvla.baselines.untrained import UntrainedPose
 from lerobot_scvla.envs import keys
 from lerobot_scvla.experts.learned import LearnedExpert, LearnedExpertConfig
 from lerobot_scvla.experts.views import RGBDView
@@ -36,33 +37,22 @@ def _int(batch: dict[str, Any], key: str, i: int, default: int) -> int:
     return int(value.reshape(value.shape[0], -1)[i, 0])
 
 
-class ExpertsPosePolicy(PreTrainedPolicy):
+class ExpertsPosePolicy(UntrainedPose, PreTrainedPolicy):
     """Sends the learned experts' candidates, one per attempt (see :class:`ExpertsPoseConfig`)."""
 
     config_class = ExpertsPoseConfig
     name = "scvla_experts"
+    not_trainable = "scvla_experts is zero-shot; train its position expert with scvla-train-position-expert."
 
     def __init__(self, config: ExpertsPoseConfig, dataset_stats: Any = None, **kwargs: Any) -> None:
         super().__init__(config)
-        self.config = config
-        self._dummy = nn.Parameter(torch.zeros(1), requires_grad=False)  # so .to(device) has a parameter
         experts_cfg = LearnedExpertConfig(config.top_k, config.rotation, config.reasoning)
         self.experts = LearnedExpert.from_path(config.expert_path, config.device or "cpu", experts_cfg)
         self._episodes: dict[int, tuple[int, ExpertFeedback]] = {}
 
-    def get_optim_params(self) -> list[nn.Parameter]:
-        """Nothing to train."""
-        return []
-
     def reset(self) -> None:
         """Forgets the candidates of the previous episodes."""
         self._episodes = {}
-
-    def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
-        """Not trainable here."""
-        raise NotImplementedError(
-            "scvla_experts is zero-shot; train its position expert with scvla-train-position-expert."
-        )
 
     def _view(self, batch: dict[str, Any], i: int) -> RGBDView:
         task = batch.get("task", "")
@@ -115,8 +105,3 @@ class ExpertsPosePolicy(PreTrainedPolicy):
         rows = [self._decide(batch, i) for i in range(n)]
         out = torch.as_tensor(np.asarray(rows).reshape(n, POSE_DIM), dtype=torch.float32, device=front.device)
         return out.unsqueeze(1)
-
-    @torch.no_grad()
-    def select_action(self, batch: dict[str, Tensor], **kwargs: Any) -> Tensor:
-        """``(B, 9)`` poses."""
-        return self.predict_action_chunk(batch)[:, 0]

@@ -8,9 +8,10 @@ from typing import Any
 
 import torch
 from lerobot.policies.pretrained import PreTrainedPolicy
-from torch import Tensor, nn
+from torch import Tensor
 
 from lerobot_scvla.baselines.configuration_replay_pose import ReplayPoseConfig
+from lerobot_scvla.baselines.untrained import UntrainedPose
 from lerobot_scvla.envs import keys
 from lerobot_scvla.pose import POSE_DIM, STOP_POSE
 
@@ -36,28 +37,19 @@ def load_poses_file(path: str | Path) -> dict[int, list[list[float]]]:
     return out
 
 
-class ReplayPosePolicy(PreTrainedPolicy):
+class ReplayPosePolicy(UntrainedPose, PreTrainedPolicy):
     """Replays externally computed poses through ``lerobot-eval``."""
 
     config_class = ReplayPoseConfig
     name = "scvla_replay"
+    not_trainable = "scvla_replay replays poses; it is not trained."
 
     def __init__(self, config: ReplayPoseConfig, dataset_stats: Any = None, **kwargs: Any) -> None:
         super().__init__(config)
-        self.config = config
-        self._dummy = nn.Parameter(torch.zeros(1), requires_grad=False)  # so .to(device) has a parameter
         self.poses = load_poses_file(config.poses_file) if config.poses_file else {}
-
-    def get_optim_params(self) -> list[nn.Parameter]:
-        """Nothing to train."""
-        return []
 
     def reset(self) -> None:
         """Stateless: the env's observation carries the scene and attempt."""
-
-    def forward(self, batch: dict[str, Tensor]) -> tuple[Tensor, dict]:
-        """Not trainable."""
-        raise NotImplementedError("scvla_replay replays poses; it is not trained.")
 
     def _lookup(self, scene: int, attempt: int) -> list[float]:
         if scene not in self.poses:
@@ -75,8 +67,3 @@ class ReplayPosePolicy(PreTrainedPolicy):
         attempts = batch[keys.ATTEMPT_INDEX].reshape(-1).long().tolist()
         rows = [self._lookup(s, a) for s, a in zip(scenes, attempts, strict=True)]
         return torch.tensor(rows, dtype=torch.float32, device=self._dummy.device).unsqueeze(1)
-
-    @torch.no_grad()
-    def select_action(self, batch: dict[str, Tensor], **kwargs: Any) -> Tensor:
-        """``(B, 9)`` poses."""
-        return self.predict_action_chunk(batch)[:, 0]
