@@ -1,12 +1,13 @@
 # The two commands of the README: `make demo` (the main job) and `make test` (the tests).
-# Both make or reuse .venv (Python 3.12) and a render device first (scripts/bootstrap.sh).
+# Both make or reuse .venv (Python 3.12, pinned by requirements/lock.txt) and a render device first
+# (scripts/bootstrap.sh). `make lock` refreshes the lock (scripts/lock.sh).
 SHELL := /bin/bash
 VENV ?= .venv
 ENV := source $(VENV)/scvla-env.sh
 DEMO_ARGS ?=
 PYTEST_ARGS ?=
 
-.PHONY: setup demo test test-fast lint doctor clean
+.PHONY: setup demo test test-fast lint doctor clean lock
 
 setup:
 	@SCVLA_VENV=$(VENV) scripts/bootstrap.sh
@@ -28,3 +29,6 @@ doctor: setup
 
 clean:
 	rm -rf outputs .pytest_cache
+
+lock:
+	scripts/lock.sh

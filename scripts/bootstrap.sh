@@ -15,18 +15,8 @@ ROOT=$(pwd)
 VENV=${SCVLA_VENV:-.venv}
 note() { echo "bootstrap: $*" >&2; }
 
-find_python() {
-  local c
-  for c in "${PYTHON:-}" python3.12 "$HOME"/.pyenv/versions/3.12*/bin/python3.12 /usr/local/bin/python3.12 \
-           /usr/bin/python3.12; do
-    [[ -n "$c" ]] || continue
-    if command -v "$c" >/dev/null 2>&1 && "$c" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 12))' \
-        2>/dev/null; then
-      command -v "$c"; return 0
-    fi
-  done
-  return 1
-}
+# shellcheck source=scripts/find_python.sh
+. scripts/find_python.sh
 
 # 1. The venv.
 if [[ ! -x "$VENV/bin/python" ]]; then
@@ -38,20 +28,29 @@ fi
 "$VENV/bin/python" -c 'import sys; sys.exit(sys.version_info[:2] != (3, 12))' || {
   note "ERROR: $VENV is not a Python 3.12 venv; remove it and rerun."; exit 1; }
 
-# 2. The project, reinstalled only when pyproject.toml changed (the stamp holds its hash).
+# 2. The project, reinstalled only when pyproject.toml or the lock changed (the stamp holds their hash).
+#    requirements/lock.txt pins every direct and transitive dependency to the versions the tests passed with
+#    (scripts/lock.sh refreshes it); SCVLA_LOCK=none resolves the pyproject.toml ranges afresh instead.
+LOCK=${SCVLA_LOCK:-requirements/lock.txt}
+PIP_LOCK=()
+if [[ "$LOCK" != none ]]; then
+  [[ -f "$LOCK" ]] || { note "ERROR: no lock file $LOCK (run scripts/lock.sh, or SCVLA_LOCK=none)"; exit 1; }
+  PIP_LOCK=(-c "$LOCK")
+fi
 STAMP="$VENV/.scvla-install-stamp"
-HASH=$(sha256sum pyproject.toml | cut -d' ' -f1)
+HASH=$(cat pyproject.toml "${LOCK/#none//dev/null}" | sha256sum | cut -d' ' -f1)
 if [[ "$(cat "$STAMP" 2>/dev/null)" != "$HASH" ]] || ! "$VENV/bin/python" -c 'import lerobot_policy_scvla' \
     2>/dev/null; then
-  note "installing the project into $VENV (first time: torch and LeRobot, about 3 GB, a few minutes)"
+  note "installing the project into $VENV with ${LOCK} (first time: torch and LeRobot, about 3 GB, a few minutes)"
   "$VENV/bin/python" -m pip install -q --upgrade pip
-  "$VENV/bin/python" -m pip install -q -e ".[test]"
+  "$VENV/bin/python" -m pip install -q "${PIP_LOCK[@]}" -e ".[test]"
   # sapien 3.0.3 depends on the GUI opencv-python, whose cv2 overwrites LeRobot's headless build and links
   # the system's libGL and glib. SC-VLA uses no OpenCV GUI (and no sapien module that needs one), so the
   # headless build wins, deliberately: remove the GUI build, then reinstall the headless one's files.
   if "$VENV/bin/python" -m pip show -q opencv-python >/dev/null 2>&1; then
     "$VENV/bin/python" -m pip uninstall -q -y opencv-python
-    "$VENV/bin/python" -m pip install -q --force-reinstall --no-deps "opencv-python-headless>=4.9,<4.14"
+    "$VENV/bin/python" -m pip install -q --force-reinstall --no-deps "${PIP_LOCK[@]}" \
+      "opencv-python-headless>=4.9,<4.14"
   fi
   "$VENV/bin/python" -c 'import cv2' || { note "ERROR: import cv2 failed after install"; exit 1; }
   echo "$HASH" > "$STAMP"
