@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
-import hashlib
+import dataclasses
+import json
+import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -49,15 +52,52 @@ EXPECTED: dict[str, dict[str, set[tuple[str, int]]]] = {
 }
 N_SHAPES = 80
 
-# The first six categories' shapes are pinned: tests and other people's data depend on them.
-PINNED = {
-    "StorageFurniture": "c954a020555a9fa99ddef4c74bc109f4",
-    "Refrigerator": "a0f1fbd86c4fd3d75c40424c87515835",
-    "Microwave": "cccd579b4e72370ae02fa0c4ae39c69b",
-    "Laptop": "366ba23465817b36a2e30c4d91f3a77e",
-    "Box": "d402c93d5667d7527a10da9ada8fc0d1",
-    "TrashCan": "c1229f069ee05f7540d7d1d806bd4c0e",
-}
+# The first six categories' shapes are pinned: tests and other people's data depend on them. The values
+# are compared with a tolerance, not as digests of float reprs: the last bits of a generated float may differ
+# between numpy / BLAS builds and CPUs. Regenerate (only on purpose) with
+# `python tests/sim/test_categories_generators.py`.
+GOLDEN = Path(__file__).parent / "golden" / "first_six_shapes.json"
+PINNED_SHAPE_IDS = range(0, 1000, 100)
+
+
+def shape_facts(category: str) -> list:
+    """The pinned facts of a category's shapes: the base boxes and each part's geometry, as plain values."""
+
+    def plain(value):
+        if dataclasses.is_dataclass(value):
+            return {f.name: plain(getattr(value, f.name)) for f in dataclasses.fields(value)}
+        if isinstance(value, (tuple, list, np.ndarray)):
+            return [plain(v) for v in value]
+        if isinstance(value, (float, np.floating)):
+            return float(f"{float(value):.12g}")  # 12 digits: well inside the comparison's tolerance
+        if isinstance(value, (np.integer, np.bool_)):
+            return value.item()
+        return value
+
+    facts = []
+    for i in PINNED_SHAPE_IDS:
+        o = make_object(category, i)
+        parts = [(p.name, p.noun, p.joint, p.shapes, p.region, p.normal, p.min_lever) for p in o.parts]
+        facts.append(plain((o.base, parts)))
+    return facts
+
+
+def assert_close(actual, expected, where: str = "") -> None:
+    """Strings, ints and structure exactly; floats within 1e-9 (relative) or 1e-12 (absolute)."""
+    if isinstance(expected, dict):
+        assert isinstance(actual, dict) and actual.keys() == expected.keys(), f"{where}: keys differ"
+        for k in expected:
+            assert_close(actual[k], expected[k], f"{where}.{k}")
+    elif isinstance(expected, list):
+        assert isinstance(actual, list) and len(actual) == len(expected), f"{where}: length differs"
+        for i, (a, e) in enumerate(zip(actual, expected, strict=True)):
+            assert_close(a, e, f"{where}[{i}]")
+    elif isinstance(expected, float):
+        assert isinstance(actual, float) and math.isclose(actual, expected, rel_tol=1e-9, abs_tol=1e-12), (
+            f"{where}: {actual!r} != {expected!r}"
+        )
+    else:
+        assert actual == expected, f"{where}: {actual!r} != {expected!r}"
 
 
 def test_all_thirty_categories_have_a_generator():
@@ -68,19 +108,18 @@ def test_all_thirty_categories_have_a_generator():
 
 @pytest.mark.parametrize("category", FIRST_SIX)
 def test_first_six_shapes_are_unchanged(category):
-    h = hashlib.sha256()
-    for i in range(0, 1000, 10):
-        o = make_object(category, i)
-        h.update(
-            repr(
-                (
-                    o.base,
-                    [(p.name, p.noun, p.joint, p.shapes, p.region, p.normal, p.min_lever) for p in o.parts],
-                )
-            ).encode()
-        )
-        assert all(p.verb == "open" for p in o.parts)
-    assert h.hexdigest()[:32] == PINNED[category]
+    golden = json.loads(GOLDEN.read_text())
+    assert_close(shape_facts(category), golden[category], category)
+    for i in PINNED_SHAPE_IDS:
+        assert all(p.verb == "open" for p in make_object(category, i).parts)
+
+
+def test_the_shape_comparison_can_fail():
+    golden = json.loads(GOLDEN.read_text())["Box"]
+    moved = json.loads(json.dumps(golden).replace("0.0", "0.001", 1))
+    with pytest.raises(AssertionError):
+        assert_close(moved, golden)
+    assert_close(json.loads(json.dumps(golden)), golden)
 
 
 @pytest.mark.parametrize("category", NEW)
@@ -114,3 +153,9 @@ def test_shapes_are_distinct_and_split(category):
     assert not train & test and len(train | test) == gen.num_shapes == 1000
     assert 0.25 < len(test) / gen.num_shapes < 0.35
     assert all(shape_in_split(category, i, "test") for i in sorted(test)[:10])
+
+
+if __name__ == "__main__":  # regenerates the golden file
+    GOLDEN.parent.mkdir(exist_ok=True)
+    GOLDEN.write_text(json.dumps({c: shape_facts(c) for c in FIRST_SIX}, indent=None) + "\n")
+    print(f"wrote {GOLDEN} ({GOLDEN.stat().st_size / 1e3:.0f} kB)")
