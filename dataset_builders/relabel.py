@@ -176,10 +176,11 @@ def relabel_dataset(cfg: RelabelConfig, provider: CandidateProvider | None = Non
     from dataset_builders.samples import verified_correction
     from dataset_builders.shards import write_json_atomic
     from lerobot_scvla.sim.world import get_world
+    from lerobot_scvla.video_decoding import open_dataset, video_backend
 
     datasets.disable_progress_bars()
     provider = provider or resolve_provider(cfg.experts, cfg.expert_path)
-    src = LeRobotDataset(cfg.src_repo_id, root=cfg.src_root, depth_output_unit="m")
+    src = open_dataset(cfg.src_repo_id, root=cfg.src_root, depth_output_unit="m")
     info = read_build_info(src.root) or {}
     params = info.get("params", {})
     seed = cfg.seed if cfg.seed is not None else params.get("seed")
@@ -204,6 +205,7 @@ def relabel_dataset(cfg: RelabelConfig, provider: CandidateProvider | None = Non
         root=root,
         robot_type=src.meta.robot_type,
         use_videos=False,
+        video_backend=video_backend(),
     )
     world = get_world(render=False)
     cats = list(ALL_CATEGORIES)

@@ -257,6 +257,7 @@ def build_shard(
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     from dataset_builders.samples import make_sample
+    from lerobot_scvla.video_decoding import video_backend
 
     datasets.disable_progress_bars()
     started_at = time.time()
@@ -273,6 +274,7 @@ def build_shard(
         root=tmp,
         robot_type="suction_gripper",
         use_videos=False,
+        video_backend=video_backend(),
     )
     stats: Counter[str] = Counter()
     sim_seconds = 0.0

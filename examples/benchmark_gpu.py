@@ -56,17 +56,16 @@ def _peak_memory_mb(device: torch.device) -> float:
 
 
 def _dataset(args: argparse.Namespace, work: Path):
-    from lerobot.datasets import LeRobotDataset
-
     from lerobot_scvla.policy.synthetic_data import build_synthetic_dataset
+    from lerobot_scvla.video_decoding import open_dataset
 
     if args.dataset_root:
-        return LeRobotDataset(args.repo_id, root=args.dataset_root, depth_output_unit="m")
+        return open_dataset(args.repo_id, root=args.dataset_root, depth_output_unit="m")
     root = work / "data"
     build_synthetic_dataset(
         root, REPO_ID, image_size=args.image_size, num_success=args.num_success, num_failure=4, seed=0
     )
-    return LeRobotDataset(REPO_ID, root=root, depth_output_unit="m")
+    return open_dataset(REPO_ID, root=root, depth_output_unit="m")
 
 
 def _policy(args: argparse.Namespace, ds):

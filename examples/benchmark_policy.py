@@ -92,16 +92,16 @@ def _policy_and_processors(policy_type: str, ds):
 
 def train_worker(policy_type: str, root: Path, repo_id: str, steps: int, batch_size: int, out: Path) -> dict:
     """LeRobot's update step, ``steps`` times, in this process; saves the SC-VLA policy to ``out``."""
-    from lerobot.datasets import LeRobotDataset
+    from lerobot_scvla.video_decoding import open_dataset
 
     torch.manual_seed(0)
-    ds = LeRobotDataset(repo_id, root=root, depth_output_unit="m")
+    ds = open_dataset(repo_id, root=root, depth_output_unit="m")
     cfg, policy, pre, post = _policy_and_processors(policy_type, ds)
     if cfg.action_delta_indices is not None:  # ACT trains on action chunks (with action_is_pad)
         from lerobot.datasets.factory import resolve_delta_timestamps
 
         delta = resolve_delta_timestamps(cfg, ds.meta)
-        ds = LeRobotDataset(repo_id, root=root, depth_output_unit="m", delta_timestamps=delta)
+        ds = open_dataset(repo_id, root=root, depth_output_unit="m", delta_timestamps=delta)
     optimizer = cfg.get_optimizer_preset().build(policy.get_optim_params())
     sched_cfg = cfg.get_scheduler_preset()
     scheduler = sched_cfg.build(optimizer, steps) if sched_cfg is not None else None
@@ -165,14 +165,14 @@ def train_stats(policy_type: str, args: argparse.Namespace, root: Path, out: Pat
 
 def decode_stats(checkpoint: Path, root: Path, repo_id: str, samples: int, max_new_tokens: int) -> dict:
     """Fast-prompt decoding, constrained vs free, on ``samples`` frames (batch size 1)."""
-    from lerobot.datasets import LeRobotDataset
     from lerobot.policies.factory import make_pre_post_processors
 
     from lerobot_scvla.policy.modeling_scvla import SCVLAPolicy
+    from lerobot_scvla.video_decoding import open_dataset
 
     policy = SCVLAPolicy.from_pretrained(checkpoint)
     pre, _ = make_pre_post_processors(policy.config, pretrained_path=str(checkpoint))
-    ds = LeRobotDataset(repo_id, root=root, depth_output_unit="m")
+    ds = open_dataset(repo_id, root=root, depth_output_unit="m")
     out: dict[str, dict[str, list[float]]] = {"constrained": {}, "free": {}}
     for i in range(min(samples, len(ds))):
         item = ds[i]

@@ -77,16 +77,16 @@ def detection_accuracy(
     ``threshold`` (the checkpoint's ``detect_threshold`` when ``None``) and swept over :data:`THRESHOLDS`.
     """
     import torch
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
     from lerobot.policies.factory import make_pre_post_processors
 
     from lerobot_scvla import schema
     from lerobot_scvla.policy.modeling_scvla import SCVLAPolicy
+    from lerobot_scvla.video_decoding import open_dataset
 
     policy = SCVLAPolicy.from_pretrained(checkpoint)
     policy.eval()
     pre, _ = make_pre_post_processors(policy.config, pretrained_path=str(checkpoint))
-    ds = LeRobotDataset(repo_id, root=root, depth_output_unit="m")
+    ds = open_dataset(repo_id, root=root, depth_output_unit="m")
     seen_failures: set[int] = set()
     p_yes: dict[str, list[float]] = {c.word: [] for c in (FailureCause.NONE, *ANSWERED_CAUSES)}
     cause_right = Counter()

@@ -150,6 +150,31 @@ def check_render(timeout: float) -> Check:
     )
 
 
+def check_video() -> list[Check]:
+    """The video decoder SC-VLA gives LeRobot, and whether it decodes AV1, H.264 and HEVC (a clip each)."""
+    from lerobot_scvla.video_decoding import FFMPEG_FIX, decoder_report
+
+    backend, torchcodec_error, codecs = decoder_report()
+    bad = [c for c in codecs if not c.ok]
+    detail = f"{backend} decodes " + ", ".join(f"{c.codec} {'ok' if c.ok else 'NO'}" for c in codecs)
+    if bad:
+        detail += "; " + "; ".join(f"{c.codec}: {c.detail}" for c in bad)
+    fix = (
+        "Reinstall PyAV, whose wheel carries FFmpeg's decoders: pip install --force-reinstall av "
+        "(or `make setup`); or set SCVLA_VIDEO_BACKEND to the other backend."
+    )
+    video = Check("video", not bad, detail, fix, required=False)
+    if torchcodec_error is None:
+        return [
+            video,
+            Check("torchcodec", True, "loads FFmpeg's libraries; used for decoding", required=False),
+        ]
+    faster = Check(
+        "torchcodec", False, f"not used: {torchcodec_error}; {backend} decodes instead", FFMPEG_FIX, False
+    )
+    return [video, faster]
+
+
 def run_checks(render: bool = True, render_timeout: float = 180.0) -> list[Check]:
     """All checks, in report order."""
     checks: list[Callable[[], Check]] = [
@@ -164,7 +189,8 @@ def run_checks(render: bool = True, render_timeout: float = 180.0) -> list[Check
     ]
     if render:
         checks.append(lambda: check_render(render_timeout))
-    return [c() for c in checks]
+    found = [c() for c in checks]
+    return found + check_video()
 
 
 def format_report(checks: list[Check]) -> str:

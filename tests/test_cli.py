@@ -33,6 +33,7 @@ def test_doctor_reports_render_device_and_plugin(render_device):
     assert out.returncode == 0, out.stdout + out.stderr[-2000:]
     assert "[ok  ] plugin       lerobot_policy_scvla discovered" in out.stdout
     assert "[ok  ] render" in out.stdout
+    assert "[ok  ] video        " in out.stdout and "AV1 ok, H.264 ok, HEVC ok" in out.stdout
     assert "all required checks passed" in out.stdout
 
 

@@ -119,12 +119,12 @@ def load_position_samples(
         ValueError: when dense labels are asked for a dataset that records no scene seed.
     """
     import datasets
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
     from dataset_builders.build import read_build_info
+    from lerobot_scvla.video_decoding import open_dataset
 
     datasets.disable_progress_bars()
-    ds = LeRobotDataset(repo_id, root=root, depth_output_unit="m")
+    ds = open_dataset(repo_id, root=root, depth_output_unit="m")
     params = (read_build_info(ds.root) or {}).get("params", {})
     seed, assets = params.get("seed"), params.get("assets", PROCEDURAL)
     has_seed = schema.SCENE_SEED in ds.meta.features

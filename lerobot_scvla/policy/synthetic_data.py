@@ -143,11 +143,15 @@ def build_synthetic_dataset(
     """
     from lerobot.datasets import LeRobotDataset
 
+    from lerobot_scvla.video_decoding import video_backend
+
     if not 1 <= corrections_per_failure <= schema.MAX_CANDIDATES:
         raise ValueError(f"corrections_per_failure must be in [1, {schema.MAX_CANDIDATES}].")
     rng = np.random.default_rng(seed)
     features = schema.dataset_features(image_size)
-    ds = LeRobotDataset.create(repo_id, fps=1, features=features, root=Path(root), use_videos=False)
+    ds = LeRobotDataset.create(
+        repo_id, fps=1, features=features, root=Path(root), use_videos=False, video_backend=video_backend()
+    )
     causes = (FailureCause.POSITION, FailureCause.ROTATION, FailureCause.BOTH, FailureCause.OTHER)
     extrinsics = np.hstack([np.eye(3), np.zeros((3, 1))]).astype(np.float32)
     scene_index = 0

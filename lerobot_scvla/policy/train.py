@@ -16,6 +16,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from lerobot_scvla.video_decoding import video_backend
+
 LAST_CHECKPOINT = Path("checkpoints") / "last" / "pretrained_model"
 _METRIC_RE = re.compile(r"([A-Za-z_/]+):(-?[0-9.]+(?:e[-+]?[0-9]+)?)([KMBT]?)")
 _SUFFIX = {"": 1.0, "K": 1e3, "M": 1e6, "B": 1e9, "T": 1e12}
@@ -138,6 +140,7 @@ def train_command(
         f"--dataset.repo_id={repo_id}",
         f"--dataset.root={dataset_root}",
         "--dataset.depth_output_unit=m",
+        f"--dataset.video_backend={video_backend()}",
         "--policy.push_to_hub=false",
         f"--policy.device={device}",
         f"--output_dir={output_dir}",

@@ -190,9 +190,9 @@ def load_dataset(
     repo_id: str, root: str | Path | None, episode_index: int, depth_unit: str = "m"
 ) -> Any:  # a LeRobotDataset
     """One episode of a LeRobot dataset (local ``root``, or the Hub cache), depth in ``depth_unit``."""
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+    from lerobot_scvla.video_decoding import open_dataset
 
-    return LeRobotDataset(repo_id, root=root, episodes=[episode_index], depth_output_unit=depth_unit)
+    return open_dataset(repo_id, root=root, episodes=[episode_index], depth_output_unit=depth_unit)
 
 
 def record_dataset_episode(

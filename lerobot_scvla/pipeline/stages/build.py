@@ -69,13 +69,12 @@ def run(cfg: BuildStageConfig, ctx: RunContext) -> dict[str, Any]:
     """Build a small train split with scvla-build-dataset's builder and list the test scenes."""
     import json
 
-    from lerobot.datasets.lerobot_dataset import LeRobotDataset
-
     from lerobot_scvla.scenes import SceneKey
     from lerobot_scvla.sim.spec import make_scene_spec
+    from lerobot_scvla.video_decoding import open_dataset
 
     bcfg, root = _build(ctx, cfg, "train", cfg.num_success, cfg.num_failure)
-    ds = LeRobotDataset(bcfg.repo_id, root=root)
+    ds = open_dataset(bcfg.repo_id, root=root)
     print(f"  train split: {len(ds)} frames ({cfg.num_success} successes, {cfg.num_failure} failures x "
           f"{cfg.corrections_per_failure} corrections) at {root}")  # fmt: skip
     out: dict[str, Any] = {

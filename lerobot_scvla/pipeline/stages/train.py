@@ -33,6 +33,7 @@ class TrainStageConfig:
 
 def _act_command(root: str, repo_id: str, out: Path, steps: int, batch_size: int) -> list[str]:
     from lerobot_scvla.policy.train import lerobot_train_executable
+    from lerobot_scvla.video_decoding import video_backend
 
     if not ACT_CONFIG.is_file():
         raise FileNotFoundError(
@@ -41,10 +42,10 @@ def _act_command(root: str, repo_id: str, out: Path, steps: int, batch_size: int
         )
     return [
         lerobot_train_executable(), f"--config_path={ACT_CONFIG}", f"--dataset.repo_id={repo_id}",
-        f"--dataset.root={root}", "--dataset.depth_output_unit=m", "--policy.device=cpu",
-        "--policy.push_to_hub=false", "--wandb.enable=false", f"--steps={steps}",
-        f"--batch_size={batch_size}", "--num_workers=0", f"--log_freq={max(1, steps // 10)}",
-        f"--save_freq={steps}", f"--output_dir={out}",
+        f"--dataset.root={root}", "--dataset.depth_output_unit=m",
+        f"--dataset.video_backend={video_backend()}", "--policy.device=cpu", "--policy.push_to_hub=false",
+        "--wandb.enable=false", f"--steps={steps}", f"--batch_size={batch_size}", "--num_workers=0",
+        f"--log_freq={max(1, steps // 10)}", f"--save_freq={steps}", f"--output_dir={out}",
     ]  # fmt: skip
 
 
