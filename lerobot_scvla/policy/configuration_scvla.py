@@ -123,8 +123,9 @@ class SCVLAConfig(OneFrameOnePose, PreTrainedConfig):
             unless asked.
         hf_revision: Hugging Face backbones: the Hub revision (branch, tag or commit) of the base; empty =
             the default branch.
-        hf_chat_template: Hugging Face backbones: a Jinja chat template for a model that has none (e.g.
-            PaliGemma's pretrained checkpoints); empty = the model's own.
+        hf_chat_template: Hugging Face backbones: a Jinja chat template that overrides the model's; empty =
+            the model's own, or, for a model without one (PaliGemma's checkpoints), the processor's own
+            prompt format (its image token per image, then the text).
         hf_gradient_checkpointing: Hugging Face backbones: recompute activations in the backward pass
             (less memory, slower steps).
     """

@@ -8,10 +8,12 @@ with its processor to a temporary folder.
 from __future__ import annotations
 
 import json
+import logging
 import re
 import shutil
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -276,8 +278,10 @@ def test_trust_remote_code_is_off_unless_asked_and_reaches_from_pretrained(tiny_
     assert {n for n, _ in seen} == names and all(v is True for _, v in seen)
 
 
-def test_clear_errors(tiny_models, tmp_path):
+def test_clear_errors(tiny_models, tmp_path, monkeypatch):
     from transformers import AutoProcessor, LlamaConfig, LlamaForCausalLM
+
+    from lerobot_scvla.policy.backbones import hf
 
     with pytest.raises(ValueError, match=r"(?s)neither a registered backbone.*registered backbones: tiny"):
         _backbone("no-such-org/no-such-model")
@@ -304,15 +308,38 @@ def test_clear_errors(tiny_models, tmp_path):
     with pytest.raises(ValueError, match="image-text-to-text"):
         _backbone(str(text_only))
 
-    # An image-text-to-text model without a chat template, unless one is given.
+    # An image-text-to-text model without a chat template: the processor's own format (its image token
+    # before the prompt, the tokenizer's end token), unless a template is given.
     no_chat = tmp_path / "no_chat"
     shutil.copytree(tiny_models["qwen2_vl"], no_chat)
     (no_chat / "chat_template.jinja").unlink()
-    with pytest.raises(ValueError, match="no chat template"):
-        _backbone(str(no_chat))
+    plain = _backbone(str(no_chat)).eval()
+    assert plain.prompt_format == hf.PROCESSOR_FORMAT and plain.describe()["prompt_format"] == "processor"
+    assert plain.image_token == "<|image_pad|>"
+    assert plain.tokenizer.eos_id == plain.processor.tokenizer.eos_token_id
+    with torch.no_grad():
+        session = plain.start_session(_images(0, ("front",)), plain.tokenizer.encode("Is it open?"))
+    assert bool(torch.isfinite(session.logits).all())
     from lerobot_scvla.policy.backbones.hf_tiny import QWEN2_VL_CHAT_TEMPLATE
 
-    assert _backbone(str(no_chat), hf_chat_template=QWEN2_VL_CHAT_TEMPLATE).chat_template
+    templated = _backbone(str(no_chat), hf_chat_template=QWEN2_VL_CHAT_TEMPLATE)
+    assert templated.chat_template and templated.prompt_format == hf.CHAT_TEMPLATE_FORMAT
+    assert templated.tokenizer.hf.convert_ids_to_tokens(templated.tokenizer.eos_id) == "<|im_end|>"
+
+    # A processor with neither a chat template nor an image token: an error naming the model and the flag.
+    real_load = hf.load_hf_parts
+
+    def without_image_token(*args, **kwargs):
+        model, processor = real_load(*args, **kwargs)
+        processor.image_token = None
+        return model, processor
+
+    monkeypatch.setattr(hf, "load_hf_parts", without_image_token)
+    message = rf"(?s){re.escape(repr(str(no_chat)))}.*neither a chat template nor an image token"
+    with pytest.raises(ValueError, match=message + r".*--policy\.hf_chat_template"):
+        _backbone(str(no_chat))
+    assert _backbone(str(no_chat), hf_chat_template=QWEN2_VL_CHAT_TEMPLATE).prompt_format == "chat_template"
+    monkeypatch.undo()
 
     with pytest.raises(ValueError, match="match no linear layer"):
         _backbone(tiny_models["qwen2_vl"], hf_lora_targets=["no_such_proj"])
@@ -320,6 +347,107 @@ def test_clear_errors(tiny_models, tmp_path):
         _backbone(tiny_models["qwen2_vl"], hf_trainable_modules=["no_such_module"])
     with pytest.raises(ValueError, match="base is frozen"):
         _backbone(tiny_models["qwen2_vl"], lora_rank=0)
+
+
+# ------------------------------------------------------------------------ models without a chat template
+
+
+def _paligemma_warnings(monkeypatch) -> list[str]:
+    """Collects the warnings ``PaliGemmaProcessor`` logs (e.g. "You are passing both `text` and `images`")."""
+    from transformers.models.paligemma import processing_paligemma
+
+    seen: list[str] = []
+    monkeypatch.setattr(processing_paligemma.logger, "warning", lambda msg, *a, **k: seen.append(str(msg)))
+    return seen
+
+
+def test_paligemma_without_chat_template_trains_and_reloads(tiny_models, dataset, tmp_path):
+    from transformers import AutoProcessor
+
+    from lerobot_scvla.policy.backbones.hf import HF_BACKBONE_FILE, PROCESSOR_FORMAT
+    from lerobot_scvla.policy.modeling_scvla import SCVLAPolicy
+
+    base = tiny_models["paligemma"]
+    saved = AutoProcessor.from_pretrained(base)
+    assert saved.chat_template is None and not getattr(saved.tokenizer, "chat_template", None)
+    assert not [p.name for p in Path(base).iterdir() if "chat_template" in p.name]
+
+    policy, pre, _ = make_small_policy(dataset, backbone=base)
+    assert policy.backbone.prompt_format == PROCESSOR_FORMAT
+    assert policy.backbone.tokenizer.hf.convert_ids_to_tokens(policy.backbone.tokenizer.eos_id) == "<eos>"
+    before = [p.detach().clone() for p in policy.get_optim_params()]
+    optimizer = torch.optim.AdamW(policy.get_optim_params(), lr=1e-2)
+    policy.train()
+    for step in range(3):
+        loss, _ = policy.forward(pre(raw_batch(dataset, [2 * step, 2 * step + 1, 2 * step + 7])))
+        assert torch.isfinite(loss) and loss > 0
+        optimizer.zero_grad()
+        loss.backward()
+        optimizer.step()
+    assert any(not torch.equal(a, b) for a, b in zip(before, policy.get_optim_params(), strict=True))
+
+    ckpt = tmp_path / "ckpt"
+    policy.save_pretrained(ckpt)
+    record = json.loads((ckpt / HF_BACKBONE_FILE).read_text())
+    assert record["model_type"] == "paligemma" and record["prompt_format"] == PROCESSOR_FORMAT
+    again = SCVLAPolicy.from_pretrained(ckpt)
+    assert again.backbone.prompt_format == PROCESSOR_FORMAT
+    state, state_again = policy.state_dict(), again.state_dict()
+    assert state.keys() == state_again.keys() and all(torch.equal(state[k], state_again[k]) for k in state)
+    policy.eval()
+    obs = pre(env_observation(dataset, [0, 1], attempt=0))
+    action = policy.select_action(obs)
+    torch.testing.assert_close(again.select_action(obs), action)
+    text = obs["scvla.prompts"][0]["fast"]["text"]
+    result = again.ask(prompts.FAST, text, again._family_images(obs, prompts.FAST, 0))
+    assert result.parsed and prompts.POSE_GRAMMAR.parse(result.text) == result.values
+
+
+def test_processor_format_input_ids_equal_paligemma_processors(tiny_models, monkeypatch, caplog):
+    from transformers import AutoTokenizer, PaliGemmaProcessor
+
+    from lerobot_scvla.policy.backbones.hf import _to_uint8
+
+    with caplog.at_level(logging.INFO):
+        backbone = _backbone(tiny_models["paligemma"]).eval()
+    formats = [r.getMessage() for r in caplog.records if "prompt format" in r.getMessage()]
+    assert len(formats) == 1 and "'processor'" in formats[0] and "'<image>'" in formats[0]
+    reference = PaliGemmaProcessor.from_pretrained(tiny_models["paligemma"])
+    assert reference.chat_template is None
+    tok = backbone.tokenizer
+    bos, image_id = reference.tokenizer.bos_token_id, reference.image_token_id
+    # The tokenizer files add bos, as Gemma's do; PaliGemmaProcessor turns that off (so: one bos below).
+    assert AutoTokenizer.from_pretrained(tiny_models["paligemma"])("Is it open?")["input_ids"][0] == bos
+    assert reference.tokenizer("Is it open?")["input_ids"][0] != bos
+    warnings = _paligemma_warnings(monkeypatch)
+
+    two = "Images in order: before the attempt, after the attempt. "  # the backbone's line for two images
+    cases = [
+        (_images(0, ("front",)), prompts.render_fast_prompt("open the drawer"), ""),
+        (_images(1, ("front", "end_state")), "Is it open?", two),
+    ]
+    for images, prompt, line in cases:
+        text = line + prompt
+        prompt_ids = tok.encode(prompt)
+        assert tok.decode(prompt_ids) == prompt
+        ids, aligned, extras = backbone._process([images], [prompt_ids])
+        assert not warnings  # the backbone places the image tokens itself
+        pics = [_to_uint8(img) for _, img in images]
+        # What PaliGemma's processor builds on its own, default special tokens and all.
+        ref = reference(text=text, images=[pics], return_tensors="pt")
+        assert warnings and "passing both" in warnings[-1]
+        warnings.clear()
+        assert ids[0] == ref["input_ids"][0].tolist()
+        assert aligned["token_type_ids"][0] == ref["token_type_ids"][0].tolist()
+        torch.testing.assert_close(extras["pixel_values"], ref["pixel_values"], atol=0, rtol=0)
+        # <image> x 16 per image, then one bos (no second one from the tokenizer), the text and "\n".
+        n_image = reference.image_seq_length * len(images)
+        expected = [image_id] * n_image + [bos] + reference.tokenizer.encode(text, add_special_tokens=False)
+        assert ids[0] == expected + reference.tokenizer.encode("\n", add_special_tokens=False)
+        assert ids[0].count(bos) == 1
+        with torch.no_grad():
+            session = backbone.start_session(images, prompt_ids)
+        assert session.length == len(ids[0]) and not warnings
 
 
 # ------------------------------------------------------------------------------------ lerobot-train
@@ -351,6 +479,9 @@ def test_lerobot_train_then_policy_path(tiny_models, synthetic_root, dataset, tm
 
     ckpt = tmp_path / "run" / LAST_CHECKPOINT
     assert {"config.json", "model.safetensors", "scvla_hf_backbone.json"} <= {p.name for p in ckpt.iterdir()}
+    prompt_format = "processor" if arch == "paligemma" else "chat_template"  # PaliGemma has no chat template
+    assert json.loads((ckpt / "scvla_hf_backbone.json").read_text())["prompt_format"] == prompt_format
+    assert f"prompt format {prompt_format!r}" in log
     assert (ckpt / "model.safetensors").stat().st_size < 64 * 1024  # the adapters, not the model
 
     # Fine-tune from the checkpoint with --policy.path alone (the base comes from the config's folder).

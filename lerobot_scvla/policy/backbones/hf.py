@@ -8,10 +8,18 @@ beside them (:attr:`SCVLAConfig.hf_trainable_modules`, e.g. the multimodal proje
 is needed: the answer grammars compile to the model's own tokenizer (:class:`HFTokenizer`), whose numbers may
 split into several tokens.
 
-A prompt is the model's own chat: one user turn with the images (captioned when there are several) and the
-prompt text, rendered by the processor's chat template with the generation prompt, then processed by the
-processor (image placeholders expanded, pixels resized and normalized its way); the answer tokens follow the
-generation prompt and end with the chat's end-of-turn token (:func:`end_of_turn_id`).
+A prompt is written in one of two formats (:data:`PROMPT_FORMATS`, recorded in :data:`HF_BACKBONE_FILE`):
+
+* ``chat_template`` (a model with a chat template, or ``--policy.hf_chat_template``): the model's own chat,
+  one user turn with the images (captioned when there are several) and the prompt text, rendered with the
+  generation prompt; the answer ends with the chat's end-of-turn token (:func:`end_of_turn_id`).
+* ``processor`` (a model without a chat template, e.g. PaliGemma's checkpoints): the processor's own prompt
+  format, the processor's image token once per image before the prompt text (with one line naming the
+  images in order when there are several); the processor builds the prefix from it (PaliGemma: the image
+  tokens expanded, then ``bos``, the text and a newline), and the answer ends with the tokenizer's end token.
+
+Either way the processor processes the text (image placeholders expanded, pixels resized and normalized
+its way), and the answer tokens follow the prompt.
 
 Reload route (the one documented in ``docs/backbones.md``): **the policy owns its adapters**. The policy's
 ``model.safetensors`` holds every tensor that is not a frozen base weight (the LoRA adapters, modules trained
@@ -48,11 +56,19 @@ HF_BACKBONE_VERSION = 1
 ALL_LINEAR = "all-linear"
 """``hf_lora_targets`` entry: every linear layer of the language model."""
 
-IMAGE_CAPTIONS: dict[str, str] = {
-    prompts.FRONT_IMAGE: "Image before the attempt:",
-    prompts.END_STATE_IMAGE: "Image after the attempt:",
+CHAT_TEMPLATE_FORMAT = "chat_template"
+"""Prompt format: one user turn rendered by the chat template (the model's or ``hf_chat_template``)."""
+PROCESSOR_FORMAT = "processor"
+"""Prompt format without a chat template: image tokens, then the text; the processor does the rest."""
+PROMPT_FORMATS: tuple[str, ...] = (CHAT_TEMPLATE_FORMAT, PROCESSOR_FORMAT)
+
+IMAGE_NAMES: dict[str, str] = {
+    prompts.FRONT_IMAGE: "before the attempt",
+    prompts.END_STATE_IMAGE: "after the attempt",
 }
-"""Text before each image of a prompt with several images (a single image goes uncaptioned)."""
+"""What each image of a prompt shows, by role (named only when a prompt has several images)."""
+IMAGE_CAPTIONS: dict[str, str] = {role: f"Image {name}:" for role, name in IMAGE_NAMES.items()}
+"""Chat format: text before each image of a prompt with several images (a single image goes uncaptioned)."""
 
 _SENTINEL = "<<<SCVLA_PROMPT_TEXT>>>"
 # Parameter-name fragments that classify a base weight as vision tower / projector (for the counts only).
@@ -199,13 +215,37 @@ class HFTokenizer:
         return f"HFTokenizer({type(self.hf).__name__}, vocab_size={self.vocab_size}, eos_id={self.eos_id})"
 
 
-def end_of_turn_id(processor: Any, chat_template: str | None) -> int:
+def has_chat_template(processor: Any) -> bool:
+    """Whether the processor (or its tokenizer) carries a chat template."""
+    tokenizer = getattr(processor, "tokenizer", None)
+    return bool(getattr(processor, "chat_template", None) or getattr(tokenizer, "chat_template", None))
+
+
+def processor_image_token(processor: Any) -> str | None:
+    """The image placeholder the processor expands (``processor.image_token``, else the tokenizer's)."""
+    for owner in (processor, getattr(processor, "tokenizer", None)):
+        token = getattr(owner, "image_token", None)
+        if isinstance(token, str) and token:
+            return token
+    return None
+
+
+def end_of_turn_id(processor: Any, chat_template: str | None, use_chat_template: bool = True) -> int:
     """The token that closes an assistant turn in the chat template (else the tokenizer's end token).
+
+    Args:
+        processor: the model's processor.
+        chat_template: a template overriding the processor's (``None``: the processor's own).
+        use_chat_template: ``False`` in the processor prompt format: the tokenizer's end token.
 
     Raises:
         ValueError: if neither exists.
     """
     tok = processor.tokenizer
+    if not use_chat_template:
+        if tok.eos_token_id is None:
+            raise ValueError("The tokenizer has no end token to close an answer with.")
+        return int(tok.eos_token_id)
     messages = [
         {"role": "user", "content": [{"type": "text", "text": "x"}]},
         {"role": "assistant", "content": [{"type": "text", "text": _SENTINEL}]},
@@ -267,8 +307,8 @@ class HFBackbone(VLMBackbone):
         assets_dir: a checkpoint folder whose :data:`HF_BACKBONE_FILE` the loaded base must match.
 
     Raises:
-        ValueError: if the model cannot be loaded, has no chat template, the adapters match no layer, or the
-            base differs from the one a checkpoint was trained on.
+        ValueError: if the model cannot be loaded, has neither a chat template nor an image token, the
+            adapters match no layer, or the base differs from the one a checkpoint was trained on.
     """
 
     default_finetune_mode = "adapters"
@@ -284,22 +324,16 @@ class HFBackbone(VLMBackbone):
         self.processor = processor
         self.model_type = str(getattr(model.config, "model_type", type(model).__name__))
         self.chat_template = config.hf_chat_template or None
-        if self.chat_template is None and not (
-            getattr(processor, "chat_template", None) or getattr(processor.tokenizer, "chat_template", None)
-        ):
-            raise ValueError(
-                f"{self.name!r} ({self.model_type}) has no chat template, so SC-VLA cannot place its images "
-                "and prompt; pass one with --policy.hf_chat_template='<jinja template>' (docs/backbones.md)."
-            )
+        self.image_token = processor_image_token(processor)
+        self.prompt_format = self._choose_prompt_format()
         self._answer_token_type = _ANSWER_TOKEN_TYPE.get(self.model_type, 0)
         self._templates: dict[tuple[str, ...], tuple[str, str]] = {}
         for p in self.model.parameters():
             p.requires_grad_(False)
         out_emb = self.model.get_output_embeddings()
         logit_width = out_emb.weight.shape[0] if out_emb is not None else len(processor.tokenizer)
-        self.tokenizer = HFTokenizer(
-            processor.tokenizer, end_of_turn_id(processor, self.chat_template), logit_width
-        )
+        eos_id = end_of_turn_id(processor, self.chat_template, self.prompt_format == CHAT_TEMPLATE_FORMAT)
+        self.tokenizer = HFTokenizer(processor.tokenizer, eos_id, logit_width)
         self.lora_modules: list[str] = []
         if config.lora_rank > 0:
             self.lora_modules = self._inject_lora(config)
@@ -318,6 +352,31 @@ class HFBackbone(VLMBackbone):
     def device(self) -> torch.device:
         """Where the weights are."""
         return next(self.model.parameters()).device
+
+    def _choose_prompt_format(self) -> str:
+        """The chat template (``hf_chat_template``, else the model's), else the processor's own format.
+
+        Raises:
+            ValueError: if the processor has neither a chat template nor an image token.
+        """
+        if self.chat_template is not None:
+            fmt, why = CHAT_TEMPLATE_FORMAT, "the chat template of --policy.hf_chat_template"
+        elif has_chat_template(self.processor):
+            fmt, why = CHAT_TEMPLATE_FORMAT, "the model's chat template"
+        elif self.image_token is not None:
+            fmt = PROCESSOR_FORMAT
+            why = (
+                f"no chat template: {type(self.processor).__name__}'s own format, "
+                f"{self.image_token!r} once per image before the prompt text"
+            )
+        else:
+            raise ValueError(
+                f"{self.name!r} ({self.model_type}) has neither a chat template nor an image token in its "
+                f"processor ({type(self.processor).__name__}), so SC-VLA cannot place its images and prompt; "
+                "pass a chat template with --policy.hf_chat_template='<jinja template>' (docs/backbones.md)."
+            )
+        logging.info("HF backbone %r (%s): prompt format %r (%s).", self.name, self.model_type, fmt, why)
+        return fmt
 
     # ------------------------------------------------------------------------------------- adapters
 
@@ -402,7 +461,19 @@ class HFBackbone(VLMBackbone):
     # ----------------------------------------------------------------------------------------- inputs
 
     def _template(self, roles: tuple[str, ...]) -> tuple[str, str]:
-        """The chat text before and after the prompt text, for a prompt with images of ``roles``."""
+        """The text before and after the prompt text, for a prompt with images of ``roles``.
+
+        In the chat format, the chat template's rendering of one user turn (with the generation prompt); in
+        the processor format, the image token once per image (and, for several images, a line naming them in
+        order), nothing after: the processor adds what its model expects (PaliGemma: ``bos`` after the image
+        tokens, a newline at the end).
+        """
+        if roles not in self._templates and self.prompt_format == PROCESSOR_FORMAT:
+            before = str(self.image_token) * len(roles)
+            if len(roles) > 1:
+                names = ", ".join(IMAGE_NAMES.get(role, role) for role in roles)
+                before += f"Images in order: {names}. "
+            self._templates[roles] = (before, "")
         if roles not in self._templates:
             content: list[dict[str, str]] = []
             for role in roles:
@@ -437,12 +508,10 @@ class HFBackbone(VLMBackbone):
             before, after = self._template(tuple(role for role, _ in sample))
             texts.append(before + self.tokenizer.decode(ids, skip_special=False) + after)
         pics = [[_to_uint8(img) for _, img in sample] for sample in images]
+        # A chat template writes its own special tokens; the processor format keeps the processor's defaults.
+        special = {} if self.prompt_format == PROCESSOR_FORMAT else {"add_special_tokens": False}
         enc = self.processor(
-            text=texts,
-            images=pics if 0 not in counts else None,
-            return_tensors="pt",
-            padding=True,
-            add_special_tokens=False,
+            text=texts, images=pics if 0 not in counts else None, return_tensors="pt", padding=True, **special
         )
         mask = enc["attention_mask"].bool()
         ids_out = [enc["input_ids"][i][mask[i]].tolist() for i in range(len(texts))]
@@ -558,6 +627,7 @@ class HFBackbone(VLMBackbone):
             "tokenizer_fingerprint": self.tokenizer.fingerprint,
             "vocab_size": self.tokenizer.vocab_size,
             "eos_id": self.tokenizer.eos_id,
+            "prompt_format": self.prompt_format,
             "lora_modules": self.lora_modules,
             "trainable_modules": self.trainable_modules,
         }
@@ -576,6 +646,15 @@ class HFBackbone(VLMBackbone):
             raise ValueError(
                 f"The checkpoint was trained on a different base than {self.name!r} gives now "
                 f"({'; '.join(problems)}). Point --policy.backbone at the base it was trained on."
+            )
+        if saved.get("prompt_format", now["prompt_format"]) != now["prompt_format"]:
+            logging.warning(
+                "The checkpoint %s was trained with the %r prompt format, %r uses %r now "
+                "(--policy.hf_chat_template or the base's chat template changed).",
+                path.parent,
+                saved["prompt_format"],
+                self.name,
+                now["prompt_format"],
             )
 
     @override

@@ -3,14 +3,15 @@
 No pretrained weights or tokenizer files can be downloaded here, so :func:`build_tiny_hf_model` makes a whole
 model folder from scratch: a byte-level BPE tokenizer trained with ``tokenizers`` on SC-VLA's own prompt
 texts (so a pose bin such as ``-37`` may be one token or several, as with real tokenizers), the
-architecture's own processor (image processor + tokenizer + a chat template in the style of the real
-checkpoints) and a randomly initialized model a few hundred kilobytes large, all written with
-``save_pretrained``. The folder loads like a real checkpoint: ``--policy.backbone=<folder>``.
+architecture's own processor (image processor + tokenizer, with a chat template in the style of the real
+checkpoints where they have one) and a randomly initialized model a few hundred kilobytes large, all written
+with ``save_pretrained``. The folder loads like a real checkpoint: ``--policy.backbone=<folder>``.
 
 Architectures (:data:`TINY_ARCHITECTURES`): ``idefics3`` (SmolVLM's architecture: SigLIP + pixel-shuffle
 connector + Llama), ``qwen2_vl`` (Qwen2-VL: its own ViT + patch merger + Qwen2 with multimodal RoPE) and
-``paligemma`` (SigLIP + linear projector + Gemma, prefix-LM attention; no chat template of its own, so its
-folder carries a plain one).
+``paligemma`` (SigLIP + linear projector + Gemma, prefix-LM attention; like the real checkpoints, no chat
+template: its processor builds the prompt itself, and its saved tokenizer adds ``bos`` by default, as Gemma's
+does, which ``PaliGemmaProcessor`` turns off when it loads).
 
 Command line (a model folder for ``examples/benchmark_gpu.py --device=cpu``)::
 
@@ -44,13 +45,6 @@ QWEN2_VL_CHAT_TEMPLATE = (
     "{% if content['type'] == 'image' %}<|vision_start|><|image_pad|><|vision_end|>"
     "{% elif content['type'] == 'text' %}{{ content['text'] }}{% endif %}{% endfor %}<|im_end|>\n"
     "{% endif %}{% endfor %}{% if add_generation_prompt %}<|im_start|>assistant\n{% endif %}"
-)
-PALIGEMMA_CHAT_TEMPLATE = (
-    "{% for message in messages %}{% if message['role'] == 'user' %}"
-    "{% for content in message['content'] %}{% if content['type'] == 'image' %}<image>"
-    "{% elif content['type'] == 'text' %}{{ content['text'] }}{% endif %}{% endfor %}\n"
-    "{% else %}{% for content in message['content'] %}{{ content['text'] }}{% endfor %}<eos>"
-    "{% endif %}{% endfor %}"
 )
 
 
@@ -259,7 +253,9 @@ def _paligemma(hidden: int, layers: int, vocab_size: int):
         image_std=[0.5, 0.5, 0.5],
     )
     image_processor.image_seq_length = (image_size // patch) ** 2
-    processor = PaliGemmaProcessor(image_processor, tokenizer, chat_template=PALIGEMMA_CHAT_TEMPLATE)
+    processor = PaliGemmaProcessor(image_processor, tokenizer)  # no chat template, as the real checkpoints
+    # Gemma's tokenizer files add bos by default; PaliGemmaProcessor turns that off again when it loads them.
+    processor.tokenizer.add_bos_token = True
     config = PaliGemmaConfig(
         vision_config=_tiny_vit(hidden, layers, image_size, patch, projection_dim=hidden),
         text_config=_tiny_lm(
