@@ -6,7 +6,8 @@
 * :mod:`~lerobot_scvla.viz.log_rollout`: rollout-log records → a per-attempt timeline, with the images
   regenerated from the scene key.
 * :mod:`~lerobot_scvla.viz.blueprint`: the default layouts. :mod:`~lerobot_scvla.viz.paths`: entity paths.
-* :mod:`~lerobot_scvla.viz.recording`: spawn / save / serve, and the one-call savers.
+* :mod:`~lerobot_scvla.viz.recording`: spawn / save / serve. :mod:`~lerobot_scvla.viz.exports`: the one-call
+  savers of an episode (``.rrd`` and PNG).
 * :mod:`~lerobot_scvla.viz.summary_png`: the matplotlib summary. :mod:`~lerobot_scvla.viz.cli`: ``scvla-viz``.
 
 Heavy imports (rerun, matplotlib, SAPIEN, LeRobot) happen when a function is used, not on import.
@@ -17,14 +18,15 @@ from __future__ import annotations
 from typing import Any
 
 _EXPORTS = {
-    "save_episode_recording": "lerobot_scvla.viz.recording",
-    "save_dataset_recording": "lerobot_scvla.viz.recording",
+    "save_episode_recording": "lerobot_scvla.viz.exports",
+    "save_dataset_recording": "lerobot_scvla.viz.exports",
     "record_view": "lerobot_scvla.viz.recording",
-    "record_dataset_episode": "lerobot_scvla.viz.recording",
+    "load_dataset": "lerobot_scvla.viz.exports",
+    "record_dataset_episode": "lerobot_scvla.viz.exports",
     "open_recording": "lerobot_scvla.viz.recording",
     "how_to_open": "lerobot_scvla.viz.recording",
-    "summary_png": "lerobot_scvla.viz.summary_png",
-    "sample_summary_png": "lerobot_scvla.viz.summary_png",
+    "summary_png": "lerobot_scvla.viz.exports",
+    "sample_summary_png": "lerobot_scvla.viz.exports",
     "plot_summary": "lerobot_scvla.viz.summary_png",
     "rollout_view": "lerobot_scvla.viz.log_rollout",
     "list_episodes": "lerobot_scvla.viz.log_rollout",

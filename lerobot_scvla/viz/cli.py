@@ -101,9 +101,10 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _run(args: argparse.Namespace, output: Path | None) -> int:
+    from lerobot_scvla.viz.exports import load_dataset, record_dataset_episode
     from lerobot_scvla.viz.log_rollout import RolloutLogError, rollout_view
     from lerobot_scvla.viz.log_sample import build_seed, is_scvla_features, sample_view
-    from lerobot_scvla.viz.recording import load_dataset, record_dataset_episode, record_view
+    from lerobot_scvla.viz.recording import record_view
     from lerobot_scvla.viz.summary_png import plot_summary
 
     common = {"output": output, "grpc_port": args.grpc_port, "web_port": args.web_port}

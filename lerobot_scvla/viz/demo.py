@@ -123,7 +123,8 @@ def write_demo_rollout(
 
 def main(argv: list[str] | None = None) -> int:
     """``python -m lerobot_scvla.viz.demo OUT_DIR``: the demo logs, ``rollout.rrd`` and ``rollout.png``."""
-    from lerobot_scvla.viz.recording import how_to_open, save_episode_recording
+    from lerobot_scvla.viz.exports import save_episode_recording
+    from lerobot_scvla.viz.recording import how_to_open
 
     p = argparse.ArgumentParser(prog="python -m lerobot_scvla.viz.demo", description=__doc__.splitlines()[0])
     p.add_argument("out_dir", type=Path)
