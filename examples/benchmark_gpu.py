@@ -7,7 +7,7 @@ For a user with a GPU and a real model (bf16 base weights, float32 LoRA adapters
 
 and on the CPU with a tiny local model (how the tests run it; no download)::
 
-    python -m lerobot_scvla.policy.backbones.hf_tiny qwen2_vl /tmp/tiny-qwen2-vl
+    python -m lerobot_scvla.testing.hf_tiny qwen2_vl /tmp/tiny-qwen2-vl
     python examples/benchmark_gpu.py --backbone=/tmp/tiny-qwen2-vl --device=cpu --steps=3 --decode_samples=2
 
 It builds the policy exactly as ``lerobot-train`` does (``make_policy`` + the SC-VLA processors) on a
@@ -56,7 +56,7 @@ def _peak_memory_mb(device: torch.device) -> float:
 
 
 def _dataset(args: argparse.Namespace, work: Path):
-    from lerobot_scvla.policy.synthetic_data import build_synthetic_dataset
+    from lerobot_scvla.testing import build_synthetic_dataset
     from lerobot_scvla.video_decoding import open_dataset
 
     if args.dataset_root:

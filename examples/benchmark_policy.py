@@ -251,7 +251,7 @@ def main(argv: list[str] | None = None) -> dict:
     work.mkdir(parents=True, exist_ok=True)
     root = args.dataset_root
     if root is None:
-        from lerobot_scvla.policy.synthetic_data import build_synthetic_dataset
+        from lerobot_scvla.testing import build_synthetic_dataset
 
         root = work / "dataset"
         if not root.exists():

@@ -14,7 +14,7 @@ IMAGE_SIZE = 64
 @pytest.fixture(scope="session")
 def synthetic_root(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A LeRobotDataset with ``schema.dataset_features(64)``: successes and failures of every cause."""
-    from lerobot_scvla.policy.synthetic_data import build_synthetic_dataset
+    from lerobot_scvla.testing import build_synthetic_dataset
 
     root = tmp_path_factory.mktemp("scvla_data") / "ds"
     build_synthetic_dataset(root, REPO_ID, image_size=IMAGE_SIZE, num_success=12, num_failure=8, seed=0)

@@ -1,6 +1,6 @@
 """Hugging Face image-text-to-text backbones: tiny random models of three architectures, loaded by path.
 
-Nothing is downloaded: :func:`lerobot_scvla.policy.backbones.hf_tiny.build_tiny_hf_model` trains a small
+Nothing is downloaded: :func:`lerobot_scvla.testing.hf_tiny.build_tiny_hf_model` trains a small
 byte-level BPE tokenizer and writes a random Idefics3 (SmolVLM's architecture), Qwen2-VL or PaliGemma model
 with its processor to a temporary folder.
 """
@@ -20,8 +20,8 @@ import pytest
 import torch
 
 from lerobot_scvla import pose_text, prompts
-from lerobot_scvla.policy.backbones.hf_tiny import TINY_ARCHITECTURES, build_tiny_hf_model
 from lerobot_scvla.policy.train import LAST_CHECKPOINT, offline_env, parse_train_log, train_command
+from lerobot_scvla.testing import TINY_ARCHITECTURES, build_tiny_hf_model
 from tests.conftest import REPO
 from tests.policy.conftest import REPO_ID, env_observation, make_small_policy, raw_batch, small_config
 
@@ -320,7 +320,7 @@ def test_clear_errors(tiny_models, tmp_path, monkeypatch):
     with torch.no_grad():
         session = plain.start_session(_images(0, ("front",)), plain.tokenizer.encode("Is it open?"))
     assert bool(torch.isfinite(session.logits).all())
-    from lerobot_scvla.policy.backbones.hf_tiny import QWEN2_VL_CHAT_TEMPLATE
+    from lerobot_scvla.testing.hf_tiny import QWEN2_VL_CHAT_TEMPLATE
 
     templated = _backbone(str(no_chat), hf_chat_template=QWEN2_VL_CHAT_TEMPLATE)
     assert templated.chat_template and templated.prompt_format == hf.CHAT_TEMPLATE_FORMAT

@@ -11,8 +11,8 @@ from lerobot_scvla.policy.slow_system import (
     SlowSystem,
     slow_step,
 )
-from lerobot_scvla.policy.synthetic_data import failed_pose, make_scene
 from lerobot_scvla.schema import FailureCause
+from lerobot_scvla.testing import failed_pose, make_scene
 
 
 def _obs(scene, executed, oracle_success=None, oracle_cause=None):

@@ -15,7 +15,7 @@ does, which ``PaliGemmaProcessor`` turns off when it loads).
 
 Command line (a model folder for ``examples/benchmark_gpu.py --device=cpu``)::
 
-    python -m lerobot_scvla.policy.backbones.hf_tiny qwen2_vl /tmp/tiny-qwen2-vl
+    python -m lerobot_scvla.testing.hf_tiny qwen2_vl /tmp/tiny-qwen2-vl
 """
 
 from __future__ import annotations
@@ -319,7 +319,7 @@ def build_tiny_hf_model(
 
 
 def main(argv: list[str] | None = None) -> None:
-    """``python -m lerobot_scvla.policy.backbones.hf_tiny ARCH OUT_DIR``."""
+    """``python -m lerobot_scvla.testing.hf_tiny ARCH OUT_DIR``."""
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("architecture", choices=TINY_ARCHITECTURES)
     parser.add_argument("out_dir", type=Path)
