@@ -142,7 +142,7 @@ def test_policy_trains_adapters_and_decodes_parseable_poses(tiny_models, dataset
 
 
 def test_bfloat16_base_with_float32_adapters(tiny_models, dataset):
-    from lerobot_scvla.policy.backbones.hf import resolve_dtype
+    from lerobot_scvla.policy.backbones.hf_loading import resolve_dtype
 
     assert resolve_dtype("auto", "cpu") is torch.float32
     assert resolve_dtype("float16", "cpu") is torch.float16

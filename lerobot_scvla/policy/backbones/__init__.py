@@ -29,7 +29,8 @@ def _make_tiny(config: SCVLAConfig, assets_dir: Path | None) -> VLMBackbone:
 
 
 def _make_hf(config: SCVLAConfig, assets_dir: Path | None) -> VLMBackbone:
-    from lerobot_scvla.policy.backbones.hf import HFBackbone, resolve_model_name
+    from lerobot_scvla.policy.backbones.hf import HFBackbone
+    from lerobot_scvla.policy.backbones.hf_loading import resolve_model_name
 
     # A local folder is made absolute here, so the checkpoint's config.json names it wherever it runs from.
     config.backbone = resolve_model_name(config.backbone)
@@ -73,7 +74,7 @@ def make_backbone(config: SCVLAConfig, assets_dir: str | Path | None = None) -> 
         raise ValueError(
             f"--policy.backbone is empty; known: {', '.join(BACKBONES)} or a Hugging Face model."
         )
-    from lerobot_scvla.policy.backbones.hf import ModelNotFoundError
+    from lerobot_scvla.policy.backbones.hf_loading import ModelNotFoundError
 
     try:
         return _make_hf(config, assets)

@@ -31,7 +31,6 @@ name, offline when it is a local folder or in the Hugging Face cache, and puts t
 
 from __future__ import annotations
 
-import hashlib
 import json
 import logging
 import re
@@ -44,7 +43,14 @@ from torch import nn
 
 from lerobot_scvla import prompts
 from lerobot_scvla.policy.backbones.base import ImageList, VLMBackbone
-from lerobot_scvla.policy.configuration_scvla import TORCH_DTYPES
+from lerobot_scvla.policy.backbones.hf_loading import load_hf_parts, resolve_dtype
+from lerobot_scvla.policy.backbones.hf_tokens import (
+    PROMPT_SENTINEL,
+    HFTokenizer,
+    end_of_turn_id,
+    has_chat_template,
+    processor_image_token,
+)
 
 if TYPE_CHECKING:
     from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
@@ -70,200 +76,12 @@ IMAGE_NAMES: dict[str, str] = {
 IMAGE_CAPTIONS: dict[str, str] = {role: f"Image {name}:" for role, name in IMAGE_NAMES.items()}
 """Chat format: text before each image of a prompt with several images (a single image goes uncaptioned)."""
 
-_SENTINEL = "<<<SCVLA_PROMPT_TEXT>>>"
 # Parameter-name fragments that classify a base weight as vision tower / projector (for the counts only).
 _PROJECTOR_PARTS = ("multi_modal_projector", "connector", "mm_projector", "merger", "aligner", "mlp1")
 _VISION_PARTS = ("vision_tower", "vision_model", "visual", "vision_encoder", "image_encoder", "vision")
 # Token-type values of appended answer tokens, per model type (PaliGemma: 1 = the causal suffix).
 _ANSWER_TOKEN_TYPE = {"paligemma": 1}
 _REGEX_CHARS = set("*+?[]()|^$\\")
-
-
-# ----------------------------------------------------------------------------------------------- loading
-
-
-class ModelNotFoundError(ValueError):
-    """``--policy.backbone`` names no loadable model (not a folder, not a Hub id in reach)."""
-
-
-def resolve_dtype(name: str, device: str | None) -> torch.dtype:
-    """The base weights' dtype for ``--policy.torch_dtype`` on ``device``.
-
-    ``auto``: ``bfloat16`` on a CUDA GPU that supports it, ``float16`` on an older CUDA GPU, ``float32``
-    elsewhere (CPU, MPS).
-
-    Raises:
-        ValueError: for a name outside :data:`TORCH_DTYPES`.
-    """
-    if name not in TORCH_DTYPES:
-        raise ValueError(f"torch_dtype={name!r} is not one of {', '.join(TORCH_DTYPES)}.")
-    if name != "auto":
-        return getattr(torch, name)
-    if device and str(device).startswith("cuda") and torch.cuda.is_available():
-        return torch.bfloat16 if torch.cuda.is_bf16_supported() else torch.float16
-    return torch.float32
-
-
-def _looks_like_path(name: str) -> bool:
-    return name.startswith(("/", "./", "../", "~")) or name.count("/") > 1 or Path(name).expanduser().exists()
-
-
-def resolve_model_name(name: str) -> str:
-    """A local folder made absolute (so a checkpoint's ``config.json`` finds it again), or the Hub id.
-
-    Raises:
-        ValueError: for a path that is not a folder.
-    """
-    path = Path(name).expanduser()
-    if path.is_dir():
-        return str(path.resolve())
-    if _looks_like_path(name):
-        raise ModelNotFoundError(
-            f"--policy.backbone={name!r} looks like a local path but is not a folder (a model folder holds "
-            "config.json, the weights and the processor files written by save_pretrained)."
-        )
-    return name
-
-
-def load_hf_parts(
-    name: str,
-    dtype: torch.dtype,
-    trust_remote_code: bool = False,
-    revision: str | None = None,
-) -> tuple[nn.Module, Any]:
-    """Loads ``(model, processor)`` of an image-text-to-text model, with clear errors.
-
-    Args:
-        name: a Hub id or a local folder.
-        dtype: the weights' dtype.
-        trust_remote_code: let ``transformers`` run code shipped with the model (only when asked).
-        revision: a Hub revision (branch, tag or commit), ``None`` for the default.
-
-    Raises:
-        ModelNotFoundError: if the model cannot be found.
-        ValueError: if it is not an image-text-to-text model or has no processor with an image processor.
-    """
-    from transformers import AutoConfig, AutoModelForImageTextToText, AutoProcessor
-
-    hub = {"trust_remote_code": trust_remote_code, **({"revision": revision} if revision else {})}
-    try:
-        model_config = AutoConfig.from_pretrained(name, **hub)
-    except (OSError, ValueError) as err:
-        raise ModelNotFoundError(
-            f"--policy.backbone={name!r} is neither a registered backbone nor a loadable Hugging Face model "
-            f"(a Hub id in the local cache when offline, or a folder written by save_pretrained): {err}"
-        ) from err
-    model_type = getattr(model_config, "model_type", "?")
-    try:
-        processor = AutoProcessor.from_pretrained(name, **hub)
-    except (OSError, ValueError, TypeError) as err:
-        raise ValueError(
-            f"{name!r} ({model_type}) has no processor that AutoProcessor can load "
-            f"(processor_config.json / preprocessor_config.json and the tokenizer files): {err}"
-        ) from err
-    if getattr(processor, "image_processor", None) is None or getattr(processor, "tokenizer", None) is None:
-        raise ValueError(
-            f"{name!r} ({model_type}): AutoProcessor gave a {type(processor).__name__}, not a processor with "
-            "an image processor and a tokenizer; SC-VLA needs an image-text-to-text model's processor."
-        )
-    try:
-        model = AutoModelForImageTextToText.from_pretrained(name, dtype=dtype, **hub)
-    except ValueError as err:
-        raise ValueError(
-            f"{name!r} is a {model_type!r} model, which AutoModelForImageTextToText cannot load: SC-VLA "
-            f"needs an image-text-to-text model (e.g. SmolVLM, Idefics3, Qwen2-VL, PaliGemma). {err}"
-        ) from err
-    return model, processor
-
-
-# --------------------------------------------------------------------------------------------- tokenizer
-
-
-class HFTokenizer:
-    """A Hugging Face tokenizer behind the :class:`~lerobot_scvla.policy.decoding.TextTokenizer` protocol.
-
-    Args:
-        tokenizer: the processor's tokenizer.
-        eos_id: the token that ends an answer (the chat's end of turn).
-        vocab_size: the model's logit width (at least ``len(tokenizer)``).
-    """
-
-    def __init__(self, tokenizer: Any, eos_id: int, vocab_size: int):
-        self.hf = tokenizer
-        self.eos_id = int(eos_id)
-        self.vocab_size = max(int(vocab_size), len(tokenizer))
-        pad = tokenizer.pad_token_id
-        self.pad_id = int(pad if pad is not None else self.eos_id)
-
-    def encode(self, text: str) -> list[int]:
-        """Token ids of ``text`` without special tokens."""
-        return list(self.hf.encode(text, add_special_tokens=False))
-
-    def decode(self, ids: Sequence[int], skip_special: bool = True) -> str:
-        """Text of ``ids`` (no clean-up of spaces, so that it re-encodes to the same text)."""
-        return self.hf.decode(
-            [int(i) for i in ids], skip_special_tokens=skip_special, clean_up_tokenization_spaces=False
-        )
-
-    @property
-    def fingerprint(self) -> str:
-        """SHA-256 of the vocabulary (token -> id), special tokens included."""
-        vocab = sorted(self.hf.get_vocab().items(), key=lambda kv: kv[1])
-        return hashlib.sha256(json.dumps(vocab, ensure_ascii=True).encode("utf-8")).hexdigest()
-
-    def __repr__(self) -> str:
-        return f"HFTokenizer({type(self.hf).__name__}, vocab_size={self.vocab_size}, eos_id={self.eos_id})"
-
-
-def has_chat_template(processor: Any) -> bool:
-    """Whether the processor (or its tokenizer) carries a chat template."""
-    tokenizer = getattr(processor, "tokenizer", None)
-    return bool(getattr(processor, "chat_template", None) or getattr(tokenizer, "chat_template", None))
-
-
-def processor_image_token(processor: Any) -> str | None:
-    """The image placeholder the processor expands (``processor.image_token``, else the tokenizer's)."""
-    for owner in (processor, getattr(processor, "tokenizer", None)):
-        token = getattr(owner, "image_token", None)
-        if isinstance(token, str) and token:
-            return token
-    return None
-
-
-def end_of_turn_id(processor: Any, chat_template: str | None, use_chat_template: bool = True) -> int:
-    """The token that closes an assistant turn in the chat template (else the tokenizer's end token).
-
-    Args:
-        processor: the model's processor.
-        chat_template: a template overriding the processor's (``None``: the processor's own).
-        use_chat_template: ``False`` in the processor prompt format: the tokenizer's end token.
-
-    Raises:
-        ValueError: if neither exists.
-    """
-    tok = processor.tokenizer
-    if not use_chat_template:
-        if tok.eos_token_id is None:
-            raise ValueError("The tokenizer has no end token to close an answer with.")
-        return int(tok.eos_token_id)
-    messages = [
-        {"role": "user", "content": [{"type": "text", "text": "x"}]},
-        {"role": "assistant", "content": [{"type": "text", "text": _SENTINEL}]},
-    ]
-    try:
-        text = processor.apply_chat_template(messages, tokenize=False, chat_template=chat_template)
-        tail = text.split(_SENTINEL, 1)[1]
-        ids = tok.encode(tail, add_special_tokens=False)
-        special = set(tok.all_special_ids) | {
-            i for i, t in getattr(tok, "added_tokens_decoder", {}).items() if getattr(t, "special", False)
-        }
-        if ids and ids[0] in special:
-            return int(ids[0])
-    except Exception as err:  # noqa: BLE001  (a template without an assistant turn falls back below)
-        logging.debug("No end-of-turn token from the chat template: %s", err)
-    if tok.eos_token_id is None:
-        raise ValueError("The tokenizer has no end token and the chat template no end-of-turn token.")
-    return int(tok.eos_token_id)
 
 
 # ---------------------------------------------------------------------------------------------- sessions
@@ -480,14 +298,14 @@ class HFBackbone(VLMBackbone):
                 if len(roles) > 1:
                     content.append({"type": "text", "text": IMAGE_CAPTIONS.get(role, f"{role}:")})
                 content.append({"type": "image"})
-            content.append({"type": "text", "text": _SENTINEL})
+            content.append({"type": "text", "text": PROMPT_SENTINEL})
             messages = [{"role": "user", "content": content}]
             text = self.processor.apply_chat_template(
                 messages, add_generation_prompt=True, tokenize=False, chat_template=self.chat_template
             )
-            if text.count(_SENTINEL) != 1:
+            if text.count(PROMPT_SENTINEL) != 1:
                 raise ValueError(f"The chat template of {self.name!r} does not render the user's text once.")
-            before, after = text.split(_SENTINEL)
+            before, after = text.split(PROMPT_SENTINEL)
             self._templates[roles] = (before, after)
         return self._templates[roles]
 
