@@ -25,26 +25,16 @@ import os
 import queue
 import shutil
 import time
+from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from pathlib import Path
 from typing import Any
 
 from dataset_builders.config import BuildDatasetConfig
 from dataset_builders.shards import Manifest, ShardRecord, build_shard, write_json_atomic
+from lerobot_scvla.build_info import BUILD_INFO, read_build_info
 
 logger = logging.getLogger(__name__)
-
-BUILD_INFO = "meta/scvla_build.json"
-"""The build record inside a finished dataset: generation parameters, their hash and the sample counters."""
-
-
-def read_build_info(root: Path | str) -> dict[str, Any] | None:
-    """The build record of a finished dataset, or ``None`` if ``root`` is not one of ours."""
-    path = Path(root) / BUILD_INFO
-    if not path.is_file():
-        return None
-    return json.loads(path.read_text())
-
 
 # --------------------------------------------------------------------------------------------- workers
 _WORKER: dict[str, Any] = {}
@@ -95,6 +85,21 @@ def _make_bar(cfg: BuildDatasetConfig, total: int, initial: int) -> Any:
         dynamic_ncols=True,
         smoothing=0.1,
     )
+
+
+class _BarAndCallback:
+    """The build's own bar plus a caller's ``on_sample`` callback, fed the same counts."""
+
+    def __init__(self, bar: Any, on_sample: Callable[[int], None]) -> None:
+        self.bar, self.on_sample = bar, on_sample
+
+    def update(self, n: int = 1) -> None:
+        self.bar.update(n)
+        if n:
+            self.on_sample(n)
+
+    def close(self) -> None:
+        self.bar.close()
 
 
 def _run_shards(cfg: BuildDatasetConfig, manifest: Manifest, todo: list[int], bar: Any) -> None:
@@ -252,11 +257,16 @@ def build_record(cfg: BuildDatasetConfig, manifest: Manifest) -> dict[str, Any]:
 
 
 # ------------------------------------------------------------------------------------------------ build
-def build_dataset(cfg: BuildDatasetConfig) -> Path:
+def build_dataset(cfg: BuildDatasetConfig, on_sample: Callable[[int], None] | None = None) -> Path:
     """Builds (or finishes building) the dataset ``cfg`` describes and returns its root.
 
     Deterministic for a given seed and shard count: the same flags give the same frames and metadata whatever
     ``num_workers`` is and however often the build was interrupted.
+
+    Args:
+        cfg: the build.
+        on_sample: called with a count of samples built (or found finished: a resumed build's shards, a
+            finished build's all), e.g. a caller's own progress bar (with ``progress=False``).
 
     Raises:
         FileExistsError: ``root`` holds something else and ``overwrite`` is false, or the work folder holds
@@ -271,6 +281,8 @@ def build_dataset(cfg: BuildDatasetConfig) -> Path:
         info = read_build_info(root)
         if info is not None and info.get("params_hash") == cfg.params_hash():
             logger.info("%s already holds this build; nothing to do.", root)
+            if on_sample is not None:
+                on_sample(cfg.num_samples)
             if not cfg.keep_shards:
                 shutil.rmtree(work, ignore_errors=True)
             _maybe_push(cfg, root)
@@ -286,7 +298,11 @@ def build_dataset(cfg: BuildDatasetConfig) -> Path:
     done_samples = sum(r.samples[1] - r.samples[0] for r in manifest.shards.values())
     if manifest.shards:
         logger.info("Resuming %s: %d of %d shards finished.", work, len(manifest.shards), cfg.num_shards)
-    bar = _make_bar(cfg, cfg.num_samples, done_samples)
+    bar: Any = _make_bar(cfg, cfg.num_samples, done_samples)
+    if on_sample is not None:
+        if done_samples:
+            on_sample(done_samples)
+        bar = _BarAndCallback(bar, on_sample)
     try:
         _run_shards(cfg, manifest, todo, bar)
     finally:

@@ -54,13 +54,3 @@ def to_world_points(spec: SceneSpec, points_cam: ArrayLike) -> NDArray[np.float6
     """Camera-frame (OpenCV) points in the world frame."""
     cam = spec.camera
     return (np.atleast_2d(np.asarray(points_cam, dtype=np.float64)) - cam.extrinsics[:, 3]) @ cam.rotation
-
-
-def back_project(depth: NDArray[np.floating], intrinsics: NDArray[np.floating]) -> NDArray[np.float64]:
-    """``(H, W, 3)`` camera-frame points of a depth map (distance along z), through the pixel centres."""
-    k = np.asarray(intrinsics, dtype=np.float64).reshape(3, 3)
-    z = np.asarray(depth, dtype=np.float64).reshape(depth.shape[0], depth.shape[1])
-    v, u = np.mgrid[0 : z.shape[0], 0 : z.shape[1]].astype(np.float64) + 0.5
-    x = (u - k[0, 2]) * z / k[0, 0]
-    y = (v - k[1, 2]) * z / k[1, 1]
-    return np.stack([x, y, z], axis=-1)

@@ -128,7 +128,7 @@ def make_dataset_card(root: Path | str, repo_id: str, info: dict[str, Any] | Non
 
     root = Path(root)
     if info is None:
-        from dataset_builders.build import read_build_info
+        from lerobot_scvla.build_info import read_build_info
 
         info = read_build_info(root) or {}
     meta = LeRobotDatasetMetadata(repo_id, root=root)

@@ -9,7 +9,7 @@ verified success around it, as the builder does), and writes a new dataset whose
 ``source = LEARNED``. Success frames are copied unchanged.
 
 An expert is named by ``--experts``: one of the policy's experts (``depth``, ``repeat``, or ``learned``
-with ``--expert_path=<position expert folder>``: ``lerobot_scvla.policy.experts``) or
+with ``--expert_path=<position expert folder>``: ``lerobot_scvla.experts.factory``) or
 ``package.module:factory``, a callable returning a :data:`CandidateProvider`. Relabelling runs in one
 process with a physics-only world (images come from the source dataset); it is much cheaper than a build,
 since nothing is rendered.
@@ -69,14 +69,14 @@ CandidateProvider = Callable[[FailureContext, int], tuple[NDArray[np.floating], 
 
 
 def policy_expert_provider(name: str, expert_path: str = "") -> CandidateProvider:
-    """A provider around one of the policy's experts (``lerobot_scvla.policy.experts``).
+    """A provider around one of the policy's experts (``lerobot_scvla.experts.factory``).
 
     ``expert_path`` is the ``learned`` experts' folder.
     """
     import torch
 
+    from lerobot_scvla.experts.factory import make_expert
     from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
-    from lerobot_scvla.policy.experts import make_expert
     from lerobot_scvla.policy.slow_system import PoseNormalizer, SlowObservation
 
     expert = make_expert(SCVLAConfig(expert=name, expert_path=expert_path))
@@ -169,12 +169,12 @@ def relabel_dataset(cfg: RelabelConfig, provider: CandidateProvider | None = Non
     import datasets
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    from dataset_builders.build import BUILD_INFO, read_build_info
     from dataset_builders.candidates import Candidates
     from dataset_builders.geometry import make_poses
     from dataset_builders.hub import write_dataset_card
     from dataset_builders.samples import verified_correction
     from dataset_builders.shards import write_json_atomic
+    from lerobot_scvla.build_info import BUILD_INFO, read_build_info
     from lerobot_scvla.sim.world import get_world
     from lerobot_scvla.video_decoding import open_dataset, video_backend
 

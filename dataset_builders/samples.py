@@ -32,9 +32,10 @@ from numpy.typing import NDArray
 
 from dataset_builders.candidates import Candidates, privileged_candidates
 from dataset_builders.config import BuildDatasetConfig
-from dataset_builders.geometry import back_project, make_poses, tilt, to_world_points
+from dataset_builders.geometry import make_poses, tilt, to_world_points
 from dataset_builders.jobs import SUCCESS, SampleJob
 from lerobot_scvla import schema
+from lerobot_scvla.camera import back_project
 from lerobot_scvla.categories import ALL_CATEGORIES
 from lerobot_scvla.pose import FORWARD, POINT
 from lerobot_scvla.scenes import SPLITS

@@ -14,9 +14,9 @@ from torch import Tensor
 from lerobot_scvla.baselines.configuration_experts_pose import ExpertsPoseConfig
 from lerobot_scvla.baselines.untrained import UntrainedPose
 from lerobot_scvla.envs import keys
+from lerobot_scvla.experts.base import ExpertFeedback
 from lerobot_scvla.experts.learned import LearnedExpert, LearnedExpertConfig
 from lerobot_scvla.experts.views import RGBDView
-from lerobot_scvla.policy.experts import ExpertFeedback
 from lerobot_scvla.pose import POSE_DIM, STOP_POSE
 from lerobot_scvla.rollout_log import PolicyAttemptRecord, append_record
 

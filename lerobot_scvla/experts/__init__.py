@@ -1,5 +1,10 @@
 """The slow system's experts, in the paper's roles (Section 3.2.2), seeing only an RGB-D view.
 
+The slow system talks to them through :mod:`~lerobot_scvla.experts.base` (the ``Expert`` interface, what an
+expert observes, its ``ExpertFeedback``) and :func:`~lerobot_scvla.experts.factory.make_expert`
+(``--policy.expert``); :mod:`~lerobot_scvla.experts.geometric` holds the simple stand-ins (``depth``,
+``repeat``). The learned experts:
+
 * position (Where2Act's role): :class:`~lerobot_scvla.experts.position.PositionExpert`, a learned per-pixel
   actionability network and its top-k contact points; trained with ``scvla-train-position-expert``;
 * rotation (AnyGrasp's role): :class:`~lerobot_scvla.experts.rotation.RotationExpert`, gripper rotations from

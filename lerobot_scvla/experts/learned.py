@@ -1,4 +1,4 @@
-"""The learned experts behind the slow system's :class:`~lerobot_scvla.policy.experts.Expert` interface.
+"""The learned experts behind the slow system's :class:`~lerobot_scvla.experts.base.Expert` interface.
 
 ``--policy.expert=learned --policy.expert_path=<dir>``: ``<dir>`` is a position-expert checkpoint
 (``config.json`` + ``model.safetensors``, from ``scvla-train-position-expert``), optionally with an
@@ -26,23 +26,20 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import TYPE_CHECKING, override
+from typing import override
 
 import draccus
 import numpy as np
 from numpy.typing import NDArray
 
 from lerobot_scvla import pose as pose_lib
+from lerobot_scvla.experts.base import Expert, ExpertFeedback, ExpertObservation
 from lerobot_scvla.experts.position import ContactPoints, PositionExpert
 from lerobot_scvla.experts.reasoning import ReasoningExpert, ReasoningExpertConfig, Selection
 from lerobot_scvla.experts.rotation import RotationExpert, RotationExpertConfig, SurfaceFrame
 from lerobot_scvla.experts.views import RGBDView
-from lerobot_scvla.policy.experts import Expert, ExpertFeedback
 from lerobot_scvla.rollout_log import ExpertCall
 from lerobot_scvla.schema import FailureCause
-
-if TYPE_CHECKING:
-    from lerobot_scvla.policy.slow_system import SlowObservation
 
 EXPERTS_CONFIG_NAME = "experts.json"
 
@@ -210,7 +207,7 @@ class LearnedExpert(Expert):
 
     @override
     def propose(
-        self, cause: FailureCause, obs: SlowObservation, failed_pose: NDArray[np.float64], n: int
+        self, cause: FailureCause, obs: ExpertObservation, failed_pose: NDArray[np.float64], n: int
     ) -> ExpertFeedback:
         view = RGBDView.from_slow_observation(obs)
         return self.propose_for_view(cause, view, failed_pose, n)

@@ -120,7 +120,7 @@ def load_position_samples(
     """
     import datasets
 
-    from dataset_builders.build import read_build_info
+    from lerobot_scvla.build_info import read_build_info
     from lerobot_scvla.video_decoding import open_dataset
 
     datasets.disable_progress_bars()

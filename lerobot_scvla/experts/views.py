@@ -15,11 +15,11 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from lerobot_scvla.policy.experts import normal_map
+from lerobot_scvla.camera import back_project, normal_map
 from lerobot_scvla.pose import project_point
 
 if TYPE_CHECKING:
-    from lerobot_scvla.policy.slow_system import SlowObservation
+    from lerobot_scvla.experts.base import ExpertObservation
 
 
 def _rgb_uint8(image: Any) -> NDArray[np.uint8]:
@@ -97,7 +97,7 @@ class RGBDView:
         return cls(image, d, k, ext, " ".join(str(task).split()))
 
     @classmethod
-    def from_slow_observation(cls, obs: SlowObservation, image_role: str = "front") -> RGBDView:
+    def from_slow_observation(cls, obs: ExpertObservation, image_role: str = "front") -> RGBDView:
         """The view of a slow-system observation (its ``front`` image: the scene before the attempt).
 
         Raises:
@@ -159,20 +159,6 @@ class RGBDView:
             raise ValueError("The depth map has no valid pixel: nothing in front of the camera.")
         i = int(np.argmin((us - u) ** 2 + (vs - v) ** 2))
         return int(us[i]), int(vs[i])
-
-
-def back_project(depth: NDArray[np.floating], intrinsics: NDArray[np.floating]) -> NDArray[np.float64]:
-    """``(H, W, 3)`` camera-frame points of a depth map (distance along z) through the pixel centres.
-
-    Pixel ``(u, v)`` covers ``[u, u + 1) x [v, v + 1)``, so its centre is ``(u + 0.5, v + 0.5)``: the
-    simulator's cameras (``cx = width / 2``) and OpenCV's calibration agree on this.
-    """
-    k = np.asarray(intrinsics, dtype=np.float64).reshape(3, 3)
-    z = np.asarray(depth, dtype=np.float64)
-    v, u = np.mgrid[0 : z.shape[0], 0 : z.shape[1]].astype(np.float64) + 0.5
-    x = (u - k[0, 2]) * z / k[0, 0]
-    y = (v - k[1, 2]) * z / k[1, 1]
-    return np.stack([x, y, z], axis=-1)
 
 
 def _as_array(value: Any, shape: tuple[int, int], name: str) -> NDArray[np.float64]:

@@ -101,7 +101,7 @@ class SCVLAConfig(OneFrameOnePose, PreTrainedConfig):
             the comparison of expert calls per episode).
         correct_with: ``model`` (the correction prompt: failed pose + cause + candidate -> pose, the paper's
             design) or ``candidate`` (the expert's candidate is sent as it is; an ablation).
-        expert: the candidate generator of the slow system (:data:`lerobot_scvla.policy.experts.EXPERTS`).
+        expert: the candidate generator of the slow system (:data:`lerobot_scvla.experts.factory.EXPERTS`).
         expert_radius: ring spacing of the depth expert's candidate contact points, as a fraction of the
             image width.
         expert_path: the ``learned`` expert's folder (a position-expert checkpoint, optionally with

@@ -39,11 +39,11 @@ from torch import Tensor
 
 from lerobot_scvla import pose_text, prompts, schema
 from lerobot_scvla.envs import keys as env_keys
+from lerobot_scvla.experts.factory import make_expert
 from lerobot_scvla.policy.backbones import asset_files, make_backbone
 from lerobot_scvla.policy.configuration_scvla import FAST_RESAMPLE, SCVLAConfig
 from lerobot_scvla.policy.decoding import CompiledGrammar, DecodeResult, constrained_decode, free_decode
 from lerobot_scvla.policy.ema import ParameterEMA
-from lerobot_scvla.policy.experts import make_expert
 from lerobot_scvla.policy.processor_steps import POSE_OFFSET, POSE_SCALE, PROMPTS
 from lerobot_scvla.policy.slow_system import (
     EpisodeState,

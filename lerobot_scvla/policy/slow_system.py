@@ -13,7 +13,7 @@ on every attempt after the first:
    corrections (or when candidates run out) the policy stops.
 
 :class:`ModelSlowSystem` asks the policy's own model with its prompts (:mod:`lerobot_scvla.prompts`) and takes
-candidates from an :class:`~lerobot_scvla.policy.experts.Expert`. :class:`OracleGatedSlowSystem` replaces
+candidates from an :class:`~lerobot_scvla.experts.base.Expert`. :class:`OracleGatedSlowSystem` replaces
 detection and cause with the env's oracle labels when the observation carries them
 (``--env.oracle_labels``), for labelled ablations. The real experts plug in through ``--policy.expert`` or
 :meth:`lerobot_scvla.policy.modeling_scvla.SCVLAPolicy.set_slow_system`.
@@ -32,8 +32,8 @@ import torch
 from numpy.typing import NDArray
 
 from lerobot_scvla import pose_text, prompts
+from lerobot_scvla.experts.base import Expert, ExpertFeedback
 from lerobot_scvla.policy.decoding import DecodeResult
-from lerobot_scvla.policy.experts import Expert, ExpertFeedback
 from lerobot_scvla.rollout_log import DETECTED_SUCCESS, ExpertCall
 from lerobot_scvla.schema import ANSWERED_CAUSES, FailureCause
 

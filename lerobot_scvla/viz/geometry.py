@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from lerobot_scvla.camera import back_project
 from lerobot_scvla.pose import FORWARD, POINT, UP, camera_to_world, is_stop, orthonormalize, project_point
 
 ARROW_LENGTH = 0.3
@@ -48,13 +49,10 @@ def depth_to_points(depth: ArrayLike, intrinsics: ArrayLike) -> tuple[NDArray[np
     """
     z = np.asarray(depth, dtype=np.float64)
     z = z.reshape(z.shape[:2])
-    k = np.asarray(intrinsics, dtype=np.float64).reshape(3, 3)
-    h, w = z.shape
-    v, u = np.mgrid[0:h, 0:w].astype(np.float64) + 0.5
-    x = (u - k[0, 2]) / k[0, 0] * z
-    y = (v - k[1, 2]) / k[1, 1] * z
+    # The rays at unit depth, scaled by the depth: the viewer's own rounding order, ((u - cx) / fx) * z.
+    rays = back_project(np.ones_like(z), intrinsics)
     valid = np.isfinite(z) & (z > 0)
-    return np.stack([x, y, z], axis=-1), valid
+    return rays * z[..., None], valid
 
 
 def pose_to_world(pose_cam: ArrayLike, extrinsics: ArrayLike) -> NDArray[np.float64]:

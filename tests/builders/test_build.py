@@ -115,8 +115,8 @@ def test_stored_views_match_the_scene(tiny_dataset, loaded):
 
 
 def test_build_record_and_card(tiny_dataset):
-    from dataset_builders.build import read_build_info
     from dataset_builders.config import BuildDatasetConfig
+    from lerobot_scvla.build_info import read_build_info
 
     info = read_build_info(tiny_dataset.root)
     cfg = BuildDatasetConfig(**tiny_dataset.flags)

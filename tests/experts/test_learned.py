@@ -76,9 +76,9 @@ def test_zero_shot_poses_are_valid(expert, view):
 
 
 def test_scvla_policy_makes_the_learned_expert(position_checkpoint):
+    from lerobot_scvla.experts.factory import EXPERTS, make_expert
     from lerobot_scvla.experts.learned import LearnedExpert
     from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
-    from lerobot_scvla.policy.experts import EXPERTS, make_expert
 
     assert "learned" in EXPERTS
     cfg = SCVLAConfig(expert="learned", expert_path=str(position_checkpoint), device="cpu")

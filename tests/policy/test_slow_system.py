@@ -2,7 +2,8 @@ import numpy as np
 import pytest
 
 from lerobot_scvla import pose as pose_lib
-from lerobot_scvla.policy.experts import DepthSurfaceExpert, RepeatExpert, normal_map, point_map
+from lerobot_scvla.camera import normal_map
+from lerobot_scvla.experts.geometric import DepthSurfaceExpert, RepeatExpert, point_map
 from lerobot_scvla.policy.slow_system import (
     EpisodeState,
     OracleGatedSlowSystem,

@@ -1,78 +1,33 @@
-"""Expert candidate generators of the slow system, by name (``--policy.expert``).
+"""Geometric stand-in experts of the slow system (``--policy.expert=depth`` / ``repeat``).
 
-An :class:`Expert` sees only what a real robot has — the images, depth, the camera intrinsics and
-extrinsics and the failed pose — never labels. The real experts (a Where2Act-style affordance model with a
-reasoning VLM for position, an AnyGrasp-style model for rotation) live in :mod:`lerobot_scvla.experts`
-(``learned``); this module holds the interface and simple geometric stand-ins:
+Simple experts behind the :class:`~lerobot_scvla.experts.base.Expert` interface, seeing only the depth map and
+the camera (the real experts are :mod:`lerobot_scvla.experts.learned`'s):
 
 * ``depth`` (:class:`DepthSurfaceExpert`): contact points on the depth surface around the failed contact
   point, with ``up = -(surface normal)`` estimated from the depth map. Position errors move the point
   (rings around the failed pixel) and keep the failed orientation; rotation errors keep the point (within
   the paper's 5-pixel box) and take the local normal; ``both`` does both.
 * ``repeat`` (:class:`RepeatExpert`): the failed pose itself (a baseline: correction without feedback).
-* ``learned`` (:class:`lerobot_scvla.experts.learned.LearnedExpert`): the learned position expert, the
-  reasoning expert and the point-cloud rotation expert, loaded from ``--policy.expert_path``.
 """
 
 from __future__ import annotations
 
 import math
 import time
-from abc import ABC, abstractmethod
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, override
+from typing import override
 
 import numpy as np
 from numpy.typing import NDArray
 
 from lerobot_scvla import pose as pose_lib
+from lerobot_scvla.camera import back_project, normal_map
+from lerobot_scvla.experts.base import Expert, ExpertFeedback, ExpertObservation
 from lerobot_scvla.rollout_log import ExpertCall
 from lerobot_scvla.schema import FailureCause
-
-if TYPE_CHECKING:
-    from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
-    from lerobot_scvla.policy.slow_system import SlowObservation
 
 _GOLDEN_ANGLE = math.pi * (3.0 - math.sqrt(5.0))
 ROTATION_BOX_PX = 5
 """The paper's rotation expert searches a box this many pixels around the contact point."""
-
-
-@dataclass
-class ExpertFeedback:
-    """Candidate poses from the experts, best first.
-
-    Attributes:
-        poses: ``(n, 9)`` poses in the camera's OpenCV frame, scene units (not normalized).
-        scores: ``(n,)`` confidence, higher is better.
-        calls: the expert queries made (for the rollout log).
-    """
-
-    poses: NDArray[np.float64]
-    scores: NDArray[np.float64]
-    calls: list[ExpertCall] = field(default_factory=list)
-
-    def __len__(self) -> int:
-        return int(self.poses.shape[0])
-
-
-class Expert(ABC):
-    """Proposes candidate poses after a failure of a known cause."""
-
-    name: str = "expert"
-
-    @abstractmethod
-    def propose(
-        self, cause: FailureCause, obs: SlowObservation, failed_pose: NDArray[np.float64], n: int
-    ) -> ExpertFeedback:
-        """Up to ``n`` candidates, best first.
-
-        Args:
-            cause: the failure cause the slow system diagnosed.
-            obs: what the robot sees now (images, depth, camera).
-            failed_pose: the failed pose (camera frame, scene units).
-            n: how many candidates (one per remaining correction).
-        """
 
 
 def _feedback(
@@ -97,7 +52,7 @@ class RepeatExpert(Expert):
 
     @override
     def propose(
-        self, cause: FailureCause, obs: SlowObservation, failed_pose: NDArray[np.float64], n: int
+        self, cause: FailureCause, obs: ExpertObservation, failed_pose: NDArray[np.float64], n: int
     ) -> ExpertFeedback:
         start = time.perf_counter()
         return _feedback(
@@ -106,26 +61,12 @@ class RepeatExpert(Expert):
 
 
 def point_map(depth: NDArray[np.floating], intrinsics: NDArray[np.floating]) -> NDArray[np.float64]:
-    """Back-projects a depth map (distance along the camera z axis) to ``(H, W, 3)`` camera-frame points."""
-    k = np.asarray(intrinsics, dtype=np.float64).reshape(3, 3)
-    z = np.asarray(depth, dtype=np.float64)
-    h, w = z.shape
-    u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
-    x = (u - k[0, 2]) * z / k[0, 0]
-    y = (v - k[1, 2]) * z / k[1, 1]
-    return np.stack([x, y, z], axis=-1)
+    """Back-projects a depth map (distance along the camera z axis) to ``(H, W, 3)`` camera-frame points.
 
-
-def normal_map(points: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Unit surface normals ``(H, W, 3)`` from central differences, oriented towards the camera."""
-    pad = np.pad(points, ((1, 1), (1, 1), (0, 0)), mode="edge")
-    du = pad[1:-1, 2:] - pad[1:-1, :-2]
-    dv = pad[2:, 1:-1] - pad[:-2, 1:-1]
-    n = np.cross(du, dv)
-    norm = np.linalg.norm(n, axis=-1, keepdims=True)
-    n = np.where(norm > 1e-12, n / np.maximum(norm, 1e-12), 0.0)
-    facing = np.sum(n * points, axis=-1, keepdims=True) > 0  # outward normals point back at the camera
-    return np.where(facing, -n, n)
+    The depth expert's point map: :func:`lerobot_scvla.camera.back_project`.
+    """
+    # half-pixel offset kept for now: fixed in a separate commit
+    return back_project(depth, intrinsics, pixel_center=0.0)
 
 
 class DepthSurfaceExpert(Expert):
@@ -142,7 +83,7 @@ class DepthSurfaceExpert(Expert):
 
     @override
     def propose(
-        self, cause: FailureCause, obs: SlowObservation, failed_pose: NDArray[np.float64], n: int
+        self, cause: FailureCause, obs: ExpertObservation, failed_pose: NDArray[np.float64], n: int
     ) -> ExpertFeedback:
         start = time.perf_counter()
         failed = np.asarray(failed_pose, dtype=np.float64)
@@ -217,23 +158,3 @@ class DepthSurfaceExpert(Expert):
         if not ok.any():
             return 0.0
         return float(np.mean(win[ok] @ normals[v, u]))
-
-
-def make_expert(config: SCVLAConfig) -> Expert:
-    """The expert ``config.expert`` names.
-
-    Raises:
-        ValueError: naming the known experts.
-    """
-    if config.expert == "depth":
-        return DepthSurfaceExpert(radius=config.expert_radius)
-    if config.expert == "repeat":
-        return RepeatExpert()
-    if config.expert == "learned":
-        from lerobot_scvla.experts.learned import LearnedExpert
-
-        return LearnedExpert.from_path(config.expert_path)
-    raise ValueError(f"Unknown expert {config.expert!r}; known: {', '.join(EXPERTS)}.")
-
-
-EXPERTS = ("depth", "repeat", "learned")
