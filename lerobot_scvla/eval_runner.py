@@ -15,11 +15,11 @@ from collections import Counter, defaultdict
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, TextIO
 
 import numpy as np
 
-from lerobot_scvla.policy.train import lerobot_executable, offline_env
+from lerobot_scvla.policy.train import ProgressFn, lerobot_executable, offline_env, stream_command
 from lerobot_scvla.rollout_log import DETECTED_SUCCESS, PolicyAttemptRecord, read_records
 
 
@@ -149,6 +149,9 @@ def run_lerobot_eval(
     batch_size: int = 1,
     timeout: float | None = None,
     policy_log: bool = False,
+    *,
+    log_file: TextIO | None = None,
+    progress: ProgressFn | None = None,
 ) -> EvalResult:
     """Runs ``lerobot-eval`` and reads its results.
 
@@ -163,6 +166,11 @@ def run_lerobot_eval(
         timeout: seconds before the run is killed.
         policy_log: also have the policy write its rollout log (``--policy.rollout_log``, beside the env
             log) and put its :func:`policy_log_figures` and path (``policy_log``) in the result's ``extra``.
+        log_file: a text stream that gets ``lerobot-eval``'s output as it arrives (stdout and stderr
+            interleaved; without it and ``progress`` the output is captured).
+        progress: called with ``(finished episodes, episodes)`` as the env's rollout log grows (an episode
+            ends at a success, a stop or its last attempt); ``episodes`` is ``n_episodes`` times the
+            categories of ``env.task``.
 
     Raises:
         RuntimeError: with the log's tail when ``lerobot-eval`` fails.
@@ -178,13 +186,17 @@ def run_lerobot_eval(
         policy_args = [*policy_args, f"--policy.rollout_log={policy_log_path}"]
     cmd = eval_command(policy_args, env, n_episodes, output_dir, env_log, seed, batch_size)
     start = time.time()
-    proc = subprocess.run(
-        cmd, capture_output=True, text=True, env=offline_env(), timeout=timeout, check=False
-    )
+    if log_file is None and progress is None:
+        proc = subprocess.run(
+            cmd, capture_output=True, text=True, env=offline_env(), timeout=timeout, check=False
+        )
+        returncode, log = proc.returncode, proc.stdout + proc.stderr
+    else:
+        poll = _episode_counter(env_log, env, n_episodes, progress) if progress is not None else None
+        returncode, log = stream_command(cmd, offline_env(), timeout, log_file, poll=poll)
     seconds = time.time() - start
-    if proc.returncode != 0 or not (output_dir / "eval_info.json").is_file():
-        log = proc.stdout + proc.stderr
-        raise RuntimeError(f"lerobot-eval failed (exit {proc.returncode}): {' '.join(cmd)}\n{log[-4000:]}")
+    if returncode != 0 or not (output_dir / "eval_info.json").is_file():
+        raise RuntimeError(f"lerobot-eval failed (exit {returncode}): {' '.join(cmd)}\n{log[-4000:]}")
     per_category, episodes, success = read_eval_info(output_dir)
     attempts = sum(
         1 for r in read_records(env_log) if isinstance(r, EnvAttemptRecord) and not r.stopped
@@ -194,6 +206,44 @@ def run_lerobot_eval(
         result.extra.update(policy_log_figures(policy_log_path))
         result.extra["policy_log"] = str(policy_log_path)
     return result
+
+
+def _episode_counter(env_log: Path, env: EnvFlags, n_episodes: int, progress: ProgressFn) -> Any:
+    """A poll function that counts the episodes the env's rollout log shows finished and reports them."""
+    from lerobot_scvla.categories import resolve_task
+
+    try:
+        total: int | None = n_episodes * len(resolve_task(env.task))
+    except ValueError:
+        total = None
+    state = {"offset": 0, "partial": b"", "done": 0}
+    progress(0, total)
+
+    def poll() -> None:
+        try:
+            with open(env_log, "rb") as f:
+                f.seek(state["offset"])
+                data = f.read()
+        except FileNotFoundError:
+            return
+        state["offset"] += len(data)
+        lines = (state["partial"] + data).split(b"\n")
+        state["partial"] = lines.pop()
+        done = state["done"]
+        for line in lines:
+            try:
+                rec = json.loads(line)
+            except ValueError:
+                continue
+            if rec.get("kind") != "env":
+                continue
+            if rec.get("success") or rec.get("stopped") or rec.get("attempt", 0) + 1 >= env.max_attempts:
+                done += 1
+        if done != state["done"]:
+            state["done"] = done
+            progress(done, total)
+
+    return poll
 
 
 def policy_log_figures(policy_log: Path) -> dict[str, Any]:

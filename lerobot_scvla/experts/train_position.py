@@ -22,6 +22,7 @@ import json
 import logging
 import math
 import time
+from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -238,13 +239,16 @@ def evaluate(expert: PositionExpert, samples: list[PositionSample], sparse_weigh
 
 
 def train_position_expert(
-    cfg: TrainPositionExpertConfig, samples: list[PositionSample] | None = None
+    cfg: TrainPositionExpertConfig,
+    samples: list[PositionSample] | None = None,
+    on_step: Callable[[int], None] | None = None,
 ) -> TrainResult:
     """Trains and saves the position expert (see the module docstring).
 
     Args:
         cfg: the run.
         samples: use these instead of loading ``cfg.dataset`` (tests, benchmarks).
+        on_step: called with ``1`` after each optimizer step (e.g. a progress bar's ``update``).
 
     Raises:
         FileExistsError: when ``output_dir`` holds a checkpoint and ``overwrite`` is off.
@@ -325,6 +329,8 @@ def train_position_expert(
             logger.info("step %d: %s", step + 1, {k: round(v, 4) for k, v in record.items() if k != "step"})
             with open(log_path, "a") as f:
                 f.write(json.dumps(record) + "\n")
+        if on_step is not None:
+            on_step(1)
     seconds = time.perf_counter() - start
     expert.net.eval()
     expert.save_pretrained(out)

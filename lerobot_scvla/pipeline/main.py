@@ -5,14 +5,22 @@ train split) -> train (SC-VLA, the constant pose, LeRobot's ACT) -> experts (the
 -> evaluate (lerobot-eval on held-out test scenes: the baselines, the Experts row, fast and fast + slow) ->
 visualize (a Rerun recording of one episode). Every size is a flag, e.g. ``scvla-demo
 --output_dir=outputs/demo --build.num_success=200 --train.steps=800`` or ``--stages='[doctor,render]'``.
+
+The console shows a line as each stage starts and ends, progress bars, the results table, each distinct
+warning once and the final hints; everything else (library output, warnings, child processes, native output)
+goes to ``<output_dir>/log.txt`` (:mod:`lerobot_scvla.pipeline.console`; ``--verbose=true`` also copies it all
+to the console).
 """
 
+import logging
+import shlex
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
 import draccus
 
+from lerobot_scvla.pipeline.console import console_session, echo, reported
 from lerobot_scvla.pipeline.stage import RunContext, registered_stages, run_stages
 from lerobot_scvla.pipeline.stages.build import BuildStageConfig
 from lerobot_scvla.pipeline.stages.doctor import DoctorStageConfig
@@ -31,10 +39,14 @@ class DemoConfig:
     Attributes:
         output_dir: where every stage writes (``<output_dir>/<stage>/``) and ``summary.json``.
         stages: the stages to run (default: all, in order).
+        verbose: also print everything that goes to ``<output_dir>/log.txt`` on the console (library output,
+            warnings, child processes); by default the console shows stage lines, progress bars, the results
+            table, each distinct warning once and the final hints.
     """
 
     output_dir: Path = Path("outputs/demo")
     stages: list[str] = field(default_factory=lambda: [s.name for s in registered_stages()])
+    verbose: bool = False
     doctor: DoctorStageConfig = field(default_factory=DoctorStageConfig)
     render: RenderStageConfig = field(default_factory=RenderStageConfig)
     oracle: OracleStageConfig = field(default_factory=OracleStageConfig)
@@ -50,14 +62,32 @@ def demo(cfg: DemoConfig) -> RunContext:
     """Runs the main job."""
     cfg.output_dir = Path(cfg.output_dir)
     cfg.output_dir.mkdir(parents=True, exist_ok=True)
-    ctx = run_stages(cfg, cfg.stages, RunContext(cfg.output_dir))
-    print(f"scvla-demo: done; summary in {cfg.output_dir / 'summary.json'}")
+    log_path = cfg.output_dir / "log.txt"
+    with console_session(log_path, verbose=cfg.verbose, name="scvla-demo"):
+        logging.getLogger(__name__).info("scvla-demo %s", shlex.join(sys.argv[1:]))
+        logging.getLogger(__name__).info("config:\n%s", draccus.dump(cfg))
+        ctx = run_stages(cfg, cfg.stages, RunContext(cfg.output_dir), log=echo)
+        rrd = (ctx.results.get("visualize") or {}).get("rrd")
+        if rrd:
+            from lerobot_scvla.viz import how_to_open
+
+            echo(f"open the recording: {how_to_open(rrd)}")
+        echo(f"scvla-demo: done; summary in {cfg.output_dir / 'summary.json'}, full log in {log_path}")
     return ctx
 
 
 def main() -> int:
-    """Entry point of ``scvla-demo``."""
-    demo()
+    """Entry point of ``scvla-demo``: exit status 1 on a failure (shown on the console, traced in the log)."""
+    try:
+        demo()
+    except KeyboardInterrupt as exc:
+        if reported(exc):
+            return 130
+        raise
+    except BaseException as exc:  # SystemExit included: the doctor stage stops a run with one
+        if reported(exc):
+            return 1
+        raise
     return 0
 
 

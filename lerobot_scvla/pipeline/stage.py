@@ -4,7 +4,9 @@ A stage is a function ``run(cfg, ctx) -> dict`` registered with :func:`stage` un
 number (the main job runs stages by increasing order: 10 doctor, 20 render, 30 oracle, 40 build, 50 train,
 60 evaluate, 70 visualize). Later work adds a stage module (and its config field on
 :class:`~lerobot_scvla.pipeline.main.DemoConfig`) instead of editing a long script. Stages pass results on
-through :class:`RunContext` (paths of what they made, figures they measured).
+through :class:`RunContext` (paths of what they made, figures they measured). A stage may register a
+``headline`` (its key figures in a few words) for the line that says it is done; the default lists the
+short scalar results.
 """
 
 from __future__ import annotations
@@ -17,6 +19,9 @@ from pathlib import Path
 from typing import Any
 
 StageFn = Callable[[Any, "RunContext"], dict[str, Any]]
+HeadlineFn = Callable[[dict[str, Any], "RunContext"], str]
+HEADLINE_MAX = 110
+"""The longest stage-done line's figures (longer ones are cut)."""
 
 
 @dataclass
@@ -46,29 +51,70 @@ class RunContext:
 
 @dataclass(frozen=True)
 class Stage:
-    """A registered stage: its name, the name of its config field, and its function."""
+    """A registered stage: its name, the name of its config field, its function and its headline."""
 
     name: str
     order: int
     config_field: str
     fn: StageFn
     doc: str
+    headline: HeadlineFn | None = None
 
 
 _REGISTRY: dict[str, Stage] = {}
 
 
-def stage(name: str, order: int, config_field: str | None = None) -> Callable[[StageFn], StageFn]:
-    """Registers a stage function under ``name``; stages run by increasing ``order``."""
+def stage(
+    name: str, order: int, config_field: str | None = None, headline: HeadlineFn | None = None
+) -> Callable[[StageFn], StageFn]:
+    """Registers a stage function under ``name``; stages run by increasing ``order``.
+
+    Args:
+        name: the stage's name (``--stages``, its folder, its key in ``summary.json``).
+        order: its place in the run.
+        config_field: its config's field of the main job's config (default: ``name``).
+        headline: ``(result, ctx) -> str``, its key figures for the stage-done line (default:
+            :func:`default_headline`).
+    """
 
     def deco(fn: StageFn) -> StageFn:
         if name in _REGISTRY:
             raise ValueError(f"Stage {name!r} is registered twice.")
         doc = (fn.__doc__ or "").strip().splitlines()[0]
-        _REGISTRY[name] = Stage(name, order, config_field or name, fn, doc)
+        _REGISTRY[name] = Stage(name, order, config_field or name, fn, doc, headline)
         return fn
 
     return deco
+
+
+def unregister(name: str) -> None:
+    """Removes stage ``name`` from the registry (tests register and remove their own stages)."""
+    _REGISTRY.pop(name, None)
+
+
+def _cut(text: str, limit: int = HEADLINE_MAX) -> str:
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def default_headline(result: dict[str, Any], ctx: RunContext | None = None) -> str:
+    """The short scalar results (numbers, flags, short strings) as ``key=value``, cut to one line."""
+    parts = []
+    for key, value in result.items():
+        if key == "seconds":
+            continue
+        if isinstance(value, float):
+            parts.append(f"{key}={value:.4g}")
+        elif isinstance(value, bool | int) or (isinstance(value, str) and len(value) <= 40):
+            parts.append(f"{key}={value}")
+    return _cut(", ".join(parts))
+
+
+def relative(path: str | Path, ctx: RunContext) -> str:
+    """``path`` relative to the run's folder when it is inside it (shorter console lines)."""
+    try:
+        return str(Path(path).resolve().relative_to(ctx.output_dir.resolve()))
+    except ValueError:
+        return str(path)
 
 
 def registered_stages() -> list[Stage]:
@@ -93,12 +139,17 @@ def run_stages(cfg: Any, names: list[str], ctx: RunContext, log: Callable[[str],
             continue
         log(f"== stage {st.name}: {st.doc}")
         start = time.time()
-        result = st.fn(getattr(cfg, st.config_field), ctx)
+        try:
+            result = st.fn(getattr(cfg, st.config_field), ctx)
+        except BaseException:
+            log(f"== stage {st.name} failed after {time.time() - start:.1f} s")
+            raise
         result["seconds"] = round(time.time() - start, 2)
         ctx.results[st.name] = result
-        log(
-            f"== stage {st.name} done in {result['seconds']:.1f} s: "
-            + ", ".join(f"{k}={v}" for k, v in result.items() if k != "seconds")
-        )
+        try:
+            headline = _cut((st.headline or default_headline)(result, ctx))
+        except Exception:  # a headline is a courtesy: never lose a finished stage over one
+            headline = default_headline(result, ctx)
+        log(f"== stage {st.name} done in {result['seconds']:.1f} s" + (f": {headline}" if headline else ""))
     ctx.save_summary()
     return ctx

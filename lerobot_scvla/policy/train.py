@@ -7,20 +7,28 @@ parsing, ``TrainPipelineConfig`` validation) and isolates its global state (logg
 
 from __future__ import annotations
 
+import codecs
 import os
 import re
 import shutil
 import subprocess
 import sys
-from collections.abc import Mapping, Sequence
+import threading
+import time
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TextIO
 
 from lerobot_scvla.video_decoding import video_backend
 
 LAST_CHECKPOINT = Path("checkpoints") / "last" / "pretrained_model"
 _METRIC_RE = re.compile(r"([A-Za-z_/]+):(-?[0-9.]+(?:e[-+]?[0-9]+)?)([KMBT]?)")
 _SUFFIX = {"": 1.0, "K": 1e3, "M": 1e6, "B": 1e9, "T": 1e12}
+_TQDM_STEP_RE = re.compile(r"Training:\s*\d+%\|[^|]*\|\s*(\d+)/(\d+)")
+
+ProgressFn = Callable[[int, int | None], None]
+"""A progress callback: ``(done, total)`` (``total`` may be ``None`` when unknown)."""
 
 
 def lerobot_executable(name: str, install_hint: str) -> str:
@@ -174,6 +182,9 @@ def train_tiny(
     device: str = "cpu",
     timeout: float | None = None,
     check: bool = True,
+    *,
+    log_file: TextIO | None = None,
+    progress: ProgressFn | None = None,
 ) -> TrainResult:
     """Trains SC-VLA (the default tiny backbone unless ``extra_args`` say otherwise) with ``lerobot-train``.
 
@@ -188,6 +199,8 @@ def train_tiny(
         device: ``cpu`` or ``cuda``.
         timeout: seconds before the run is killed.
         check: raise if the run fails.
+        log_file: stream the run's output there as it arrives (see :func:`run_train`).
+        progress: called with ``(step, steps)`` as the run advances (see :func:`run_train`).
 
     Returns:
         The run's :class:`TrainResult` (``.checkpoint`` is the ``pretrained_model`` folder).
@@ -196,24 +209,147 @@ def train_tiny(
         dataset_root, repo_id, output_dir, steps, batch_size, policy_path=policy_path, device=device,
         extra_args=extra_args,
     )  # fmt: skip
-    return run_train(cmd, output_dir, timeout=timeout, check=check)
+    return run_train(cmd, output_dir, timeout=timeout, check=check, log_file=log_file, progress=progress)
 
 
 def run_train(
-    cmd: Sequence[str], output_dir: str | Path, timeout: float | None = None, check: bool = True
+    cmd: Sequence[str],
+    output_dir: str | Path,
+    timeout: float | None = None,
+    check: bool = True,
+    *,
+    log_file: TextIO | None = None,
+    progress: ProgressFn | None = None,
 ) -> TrainResult:
     """Runs a ``lerobot-train`` command line offline and parses its log (any policy type or config).
+
+    Without ``log_file`` and ``progress`` the output is captured (stdout, then stderr); with either, it is
+    read as it arrives (stdout and stderr interleaved), copied to ``log_file`` and scanned for the step.
 
     Args:
         cmd: the command (:func:`train_command`, or one with ``--config_path``).
         output_dir: its ``--output_dir``.
         timeout: seconds before the run is killed.
         check: raise if the run fails.
+        log_file: a text stream that gets the output as it arrives (e.g. the main job's log).
+        progress: called with ``(step, steps)`` whenever LeRobot reports a step (its ``Training`` bar or
+            a metric line, :func:`parse_train_log`); ``steps`` is the command's ``--steps`` (or ``None``).
     """
     cmd = list(cmd)
-    proc = subprocess.run(
-        cmd, capture_output=True, text=True, env=offline_env(), timeout=timeout, check=False
-    )
-    log = proc.stdout + proc.stderr
-    result = TrainResult(cmd, Path(output_dir), proc.returncode, parse_train_log(log), log)
+    if log_file is None and progress is None:
+        proc = subprocess.run(
+            cmd, capture_output=True, text=True, env=offline_env(), timeout=timeout, check=False
+        )
+        returncode, log = proc.returncode, proc.stdout + proc.stderr
+    else:
+        on_text = _train_progress(progress, _flag_int(cmd, "--steps")) if progress is not None else None
+        returncode, log = stream_command(cmd, offline_env(), timeout, log_file, on_text=on_text)
+    result = TrainResult(cmd, Path(output_dir), returncode, parse_train_log(log), log)
     return result.check() if check else result
+
+
+def _flag_int(cmd: Sequence[str], flag: str) -> int | None:
+    """The integer value of ``--flag=N`` in a command line (the last one), or ``None``."""
+    value = None
+    for arg in cmd:
+        if arg.startswith(flag + "="):
+            try:
+                value = int(arg.split("=", 1)[1])
+            except ValueError:
+                value = None
+    return value
+
+
+def _train_progress(progress: ProgressFn, steps: int | None) -> Callable[[str], None]:
+    """A text callback that finds LeRobot's step in ``lerobot-train`` output and reports it."""
+    state = {"partial": "", "step": 0}
+
+    def on_text(text: str) -> None:
+        pieces = re.split(r"[\r\n]", state["partial"] + text)
+        state["partial"] = pieces.pop()
+        step = state["step"]
+        for piece in pieces:
+            for done, _total in _TQDM_STEP_RE.findall(piece):
+                step = max(step, int(done))
+            for row in parse_train_log(piece):
+                step = max(step, int(row["step"]))
+        if step > state["step"]:
+            state["step"] = step
+            progress(step, steps)
+
+    return on_text
+
+
+def stream_command(
+    cmd: Sequence[str],
+    env: Mapping[str, str] | None = None,
+    timeout: float | None = None,
+    log_file: TextIO | None = None,
+    on_text: Callable[[str], None] | None = None,
+    poll: Callable[[], None] | None = None,
+    poll_interval: float = 0.5,
+) -> tuple[int, str]:
+    """Runs ``cmd`` with stdout and stderr merged, reading its output as it arrives.
+
+    Args:
+        cmd: the command line.
+        env: its environment (default: this process's).
+        timeout: seconds before it is killed (``subprocess.TimeoutExpired`` is raised, as by ``run``).
+        log_file: a text stream that gets every piece of output as it arrives.
+        on_text: called with every piece of output (from a reader thread).
+        poll: called every ``poll_interval`` seconds while the command runs, and once at its end.
+        poll_interval: seconds between ``poll`` calls.
+
+    Returns:
+        ``(exit status, the whole output)``.
+    """
+    cmd = list(cmd)
+    proc = subprocess.Popen(
+        cmd, stdin=subprocess.DEVNULL, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        env=None if env is None else dict(env),
+    )  # fmt: skip
+    assert proc.stdout is not None
+    pipe = proc.stdout
+    chunks: list[str] = []
+
+    def pump() -> None:
+        decoder = codecs.getincrementaldecoder("utf-8")(errors="replace")
+        while True:
+            data = pipe.read1(65536)
+            text = decoder.decode(data, final=not data)
+            if text:
+                chunks.append(text)
+                if log_file is not None:
+                    log_file.write(text)
+                    log_file.flush()
+                if on_text is not None:
+                    on_text(text)
+            if not data:
+                return
+
+    reader = threading.Thread(target=pump, name="stream-command", daemon=True)
+    reader.start()
+    deadline = None if timeout is None else time.monotonic() + timeout
+    try:
+        while True:
+            try:
+                proc.wait(timeout=poll_interval)
+                break
+            except subprocess.TimeoutExpired:
+                if poll is not None:
+                    poll()
+                if deadline is not None and time.monotonic() > deadline:
+                    proc.kill()
+                    proc.wait()
+                    reader.join(timeout=5.0)
+                    raise subprocess.TimeoutExpired(cmd, timeout, output="".join(chunks)) from None
+    except BaseException:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+        raise
+    reader.join(timeout=30.0)
+    pipe.close()
+    if poll is not None:
+        poll()
+    return proc.returncode, "".join(chunks)

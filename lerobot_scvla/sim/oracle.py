@@ -7,6 +7,7 @@ frame.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import TYPE_CHECKING
 
 import numpy as np
@@ -53,14 +54,24 @@ def oracle_pose(
 
 
 def oracle_success(
-    world: SapienWorld, categories: list[str], scenes: int, split: str = "test", seed: int = 0
+    world: SapienWorld,
+    categories: list[str],
+    scenes: int,
+    split: str = "test",
+    seed: int = 0,
+    on_scene: Callable[[int], None] | None = None,
 ) -> dict[str, tuple[int, float]]:
-    """Per category: ``(scenes, success rate)`` of the scripted oracle on scenes ``0 .. scenes-1``."""
+    """Per category: ``(scenes, success rate)`` of the scripted oracle on scenes ``0 .. scenes-1``.
+
+    ``on_scene`` (e.g. a progress bar's ``update``) is called with ``1`` after each scene.
+    """
     out = {}
     for category in categories:
         wins = 0
         for i in range(scenes):
             spec = world.load(SceneKey(category, split, seed, i))
             wins += world.execute(oracle_pose(spec)).success
+            if on_scene is not None:
+                on_scene(1)
         out[category] = (scenes, wins / scenes)
     return out

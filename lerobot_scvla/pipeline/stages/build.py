@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from lerobot_scvla.pipeline.stage import RunContext, stage
+from lerobot_scvla.pipeline.stage import RunContext, relative, stage
 
 DEMO_TASK = "StorageFurniture,Refrigerator,Microwave,Laptop,Box,TrashCan"
 """The demo's categories: a prismatic joint and revolute joints about vertical and horizontal axes."""
@@ -45,6 +45,7 @@ class BuildStageConfig:
 def _build(ctx: RunContext, cfg: BuildStageConfig, split: str, num_success: int, num_failure: int) -> Any:
     from dataset_builders.build import build_dataset
     from dataset_builders.config import BuildDatasetConfig
+    from lerobot_scvla.pipeline.console import progress
 
     bcfg = BuildDatasetConfig(
         repo_id=f"local/scvla_demo_{split}",
@@ -61,10 +62,21 @@ def _build(ctx: RunContext, cfg: BuildStageConfig, split: str, num_success: int,
         state_placeholder=True,  # LeRobot's ACT reads observation.state; the others ignore it
         progress=False,
     )
-    return bcfg, build_dataset(bcfg)
+    with progress(bcfg.num_samples, f"build {split}", "sample") as bar:
+        root = build_dataset(bcfg, on_sample=bar.update)
+    return bcfg, root
 
 
-@stage("build", order=40)
+def _headline(result: dict[str, Any], ctx: RunContext) -> str:
+    test = f", test split {relative(result['test_root'], ctx)}" if "test_root" in result else ""
+    scenes = result["test_scenes"] * len(result["categories"])
+    return (
+        f"train split {result['train_frames']} frames ({relative(result['train_root'], ctx)}){test}; "
+        f"{scenes} test scenes for evaluation"
+    )
+
+
+@stage("build", order=40, headline=_headline)
 def run(cfg: BuildStageConfig, ctx: RunContext) -> dict[str, Any]:
     """Build a small train split with scvla-build-dataset's builder and list the test scenes."""
     import json

@@ -37,10 +37,20 @@ class EvaluateStageConfig:
     image_size: int | None = None
 
 
-@stage("evaluate", order=60)
+def _headline(result: dict[str, Any], ctx: RunContext) -> str:
+    runs = {k: v for k, v in result.items() if isinstance(v, dict) and "success" in v}
+    if not runs:
+        return "no runs"
+    best = max(runs, key=lambda k: runs[k]["success"])
+    episodes = sum(v["n_episodes"] for v in runs.values())
+    return f"{len(runs)} runs, {episodes} episodes; best {best} {runs[best]['success']:.1%}"
+
+
+@stage("evaluate", order=60, headline=_headline)
 def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
     """Evaluate every trained policy with lerobot-eval on the test scenes and print success side by side."""
     from lerobot_scvla.eval_runner import EnvFlags, format_table, run_lerobot_eval
+    from lerobot_scvla.pipeline.console import child_output, echo, progress
 
     build, train = ctx.results.get("build"), ctx.results.get("train")
     if not build or not train:
@@ -86,9 +96,11 @@ def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
     results = []
     for name, policy_args, env, logged in runs:
         slug = name.lower().replace(" (", "_").replace(")", "").replace(" ", "_").replace("+", "_")
-        result = run_lerobot_eval(
-            name, [*policy_args, "--policy.device=cpu"], env, n, here / slug, policy_log=logged
-        )
+        with progress(n * len(build["categories"]), f"eval {name}", "episode") as bar:
+            result = run_lerobot_eval(
+                name, [*policy_args, "--policy.device=cpu"], env, n, here / slug, policy_log=logged,
+                log_file=child_output(), progress=bar.set,
+            )  # fmt: skip
         print(f"  {name:<36} {result.success:6.1%} of {result.n_episodes} episodes ({result.seconds:.0f} s)")
         if logged:
             result.extra["expert"] = expert
@@ -99,7 +111,7 @@ def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
         results.append(result)
     table = format_table(results)
     (here / "table.txt").write_text(table + "\n")
-    print(table)
+    echo(table)
     out: dict[str, Any] = {r.name: r.summary() for r in results}
     slow = [r for r in results if "policy_log" in r.extra]
     if slow:

@@ -23,7 +23,16 @@ class ExpertsStageConfig:
     val_fraction: float = 0.1
 
 
-@stage("experts", order=55)
+def _headline(result: dict[str, Any], ctx: RunContext) -> str:
+    if not result.get("expert_path"):
+        return "skipped (0 steps): the slow system uses the depth stand-in"
+    val = ", ".join(
+        f"{k} {v}" for k, v in result.items() if k.startswith("val_") and k.endswith(("top1", "top5"))
+    )
+    return f"loss {result['first_loss']:.3f} -> {result['last_loss']:.3f}" + (f"; {val}" if val else "")
+
+
+@stage("experts", order=55, headline=_headline)
 def run(cfg: ExpertsStageConfig, ctx: RunContext) -> dict[str, Any]:
     """Train the position expert (RGB-D actionability) the slow system and the Experts row use."""
     from lerobot_scvla.experts.train_position import (
@@ -31,6 +40,7 @@ def run(cfg: ExpertsStageConfig, ctx: RunContext) -> dict[str, Any]:
         TrainPositionExpertConfig,
         train_position_expert,
     )
+    from lerobot_scvla.pipeline.console import progress
 
     build = ctx.results.get("build")
     if not build:
@@ -50,7 +60,8 @@ def run(cfg: ExpertsStageConfig, ctx: RunContext) -> dict[str, Any]:
         val_fraction=cfg.val_fraction,
         eval_every=max(1, cfg.steps),
     )
-    result = train_position_expert(tcfg)
+    with progress(cfg.steps, "position expert", "step") as bar:
+        result = train_position_expert(tcfg, on_step=bar.update)
     val = {k: round(float(v), 3) for k, v in result.val.items()}
     loss = f"{result.first_loss:.3f} -> {result.last_loss:.3f}"
     print(f"  position expert: loss {loss} in {result.seconds:.0f} s; validation {val}; {out}")

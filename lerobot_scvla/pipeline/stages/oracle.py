@@ -23,16 +23,26 @@ class OracleStageConfig:
     seed: int = 0
 
 
-@stage("oracle", order=30)
+def _headline(result: dict[str, Any], ctx: RunContext) -> str:
+    rates = result["per_category"]
+    low = sorted((r, c) for c, r in rates.items() if r < 1.0)[:3]
+    lowest = f"; lowest {', '.join(f'{c} {r:.0%}' for r, c in low)}" if low else ""
+    return f"min success {result['min_success']:.0%} over {len(rates)} categories{lowest}"
+
+
+@stage("oracle", order=30, headline=_headline)
 def run(cfg: OracleStageConfig, ctx: RunContext) -> dict[str, Any]:
     """Execute the ground-truth pose on test scenes (physics only) and print success per category."""
+    from lerobot_scvla.pipeline.console import progress
     from lerobot_scvla.sim.objects import PROCEDURAL_CATEGORIES
     from lerobot_scvla.sim.oracle import oracle_success
     from lerobot_scvla.sim.world import get_world
 
-    results = oracle_success(
-        get_world(render=False), list(PROCEDURAL_CATEGORIES), cfg.scenes, cfg.split, cfg.seed
-    )
+    categories = list(PROCEDURAL_CATEGORIES)
+    with progress(len(categories) * cfg.scenes, "oracle", "scene") as bar:
+        results = oracle_success(
+            get_world(render=False), categories, cfg.scenes, cfg.split, cfg.seed, on_scene=bar.update
+        )
     for category, (n, rate) in results.items():
         print(f"  oracle {category:<18} {rate:6.1%} of {n} {cfg.split} scenes")
     rates = [rate for _, rate in results.values()]

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from lerobot_scvla.pipeline.stage import RunContext, stage
+from lerobot_scvla.pipeline.stage import RunContext, relative, stage
 
 
 @dataclass
@@ -27,11 +27,17 @@ class RenderStageConfig:
     seed: int = 0
 
 
-@stage("render", order=20)
+def _headline(result: dict[str, Any], ctx: RunContext) -> str:
+    png = relative(result["png"], ctx)
+    return f"{result['categories']} categories (min RGB std {result['min_rgb_std']}): {png}"
+
+
+@stage("render", order=20, headline=_headline)
 def run(cfg: RenderStageConfig, ctx: RunContext) -> dict[str, Any]:
     """Render a scene of each category with SAPIEN on this machine's Vulkan device."""
     from PIL import Image
 
+    from lerobot_scvla.pipeline.console import progress
     from lerobot_scvla.render.contact_sheet import contact_sheet
     from lerobot_scvla.scenes import SceneKey
     from lerobot_scvla.sim.objects import PROCEDURAL_CATEGORIES
@@ -39,12 +45,14 @@ def run(cfg: RenderStageConfig, ctx: RunContext) -> dict[str, Any]:
 
     world = get_world(render=True, image_size=cfg.image_size)
     rgbs, depths, captions = [], [], []
-    for category in PROCEDURAL_CATEGORIES:
-        spec = world.load(SceneKey(category, cfg.split, cfg.seed, cfg.scene_index))
-        view = world.render()
-        rgbs.append(view.rgb)
-        depths.append(view.depth)
-        captions.append(f"{category}: {spec.task}")
+    with progress(len(PROCEDURAL_CATEGORIES), "render", "scene") as bar:
+        for category in PROCEDURAL_CATEGORIES:
+            spec = world.load(SceneKey(category, cfg.split, cfg.seed, cfg.scene_index))
+            view = world.render()
+            rgbs.append(view.rgb)
+            depths.append(view.depth)
+            captions.append(f"{category}: {spec.task}")
+            bar.update()
     path = ctx.stage_dir("render") / "scenes.png"
     Image.fromarray(contact_sheet(rgbs, depths, captions)).save(path)
     return {

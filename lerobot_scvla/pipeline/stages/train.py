@@ -49,13 +49,15 @@ def _act_command(root: str, repo_id: str, out: Path, steps: int, batch_size: int
     ]  # fmt: skip
 
 
-def _run(name: str, cmd: list[str], out: Path) -> dict[str, Any]:
+def _run(name: str, cmd: list[str], out: Path, steps: int) -> dict[str, Any]:
     import time
 
+    from lerobot_scvla.pipeline.console import child_output, progress
     from lerobot_scvla.policy.train import run_train
 
     start = time.time()
-    result = run_train(cmd, out, check=False)
+    with progress(steps, f"train {name}", "step") as bar:
+        result = run_train(cmd, out, check=False, log_file=child_output(), progress=bar.set)
     (out.parent / f"{name}_train.log").write_text(result.log)
     result.check()
     figures = {
@@ -69,7 +71,19 @@ def _run(name: str, cmd: list[str], out: Path) -> dict[str, Any]:
     return figures
 
 
-@stage("train", order=50)
+def _headline(result: dict[str, Any], ctx: RunContext) -> str:
+    runs = {name: r for name, r in result.items() if isinstance(r, dict)}
+    if not runs:
+        return "nothing trained (0 steps)"
+
+    def g(v: float | None) -> str:
+        return "?" if v is None else f"{v:.3g}"
+
+    losses = ", ".join(f"{name} {g(r['first_loss'])} -> {g(r['last_loss'])}" for name, r in runs.items())
+    return f"loss {losses}"
+
+
+@stage("train", order=50, headline=_headline)
 def run(cfg: TrainStageConfig, ctx: RunContext) -> dict[str, Any]:
     """Train SC-VLA (fast and slow prompts), the constant pose and ACT on the build stage's train split."""
     import shutil
@@ -97,5 +111,5 @@ def run(cfg: TrainStageConfig, ctx: RunContext) -> dict[str, Any]:
         target = here / name
         if target.exists():
             shutil.rmtree(target)
-        out[name] = _run(name, make_cmd(target), target)
+        out[name] = _run(name, make_cmd(target), target, steps)
     return out

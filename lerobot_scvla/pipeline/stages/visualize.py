@@ -5,7 +5,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from lerobot_scvla.pipeline.stage import RunContext, stage
+from lerobot_scvla.pipeline.stage import RunContext, relative, stage
 
 
 @dataclass
@@ -21,7 +21,11 @@ class VisualizeStageConfig:
     category: str | None = None
 
 
-@stage("visualize", order=70)
+def _headline(result: dict[str, Any], ctx: RunContext) -> str:
+    return f"episode {result['category']} scene {result['scene_index']}: {relative(result['png'], ctx)}"
+
+
+@stage("visualize", order=70, headline=_headline)
 def run(cfg: VisualizeStageConfig, ctx: RunContext) -> dict[str, Any]:
     """Save a recording of one fast + slow episode (poses, failures, candidates, prompts and answers)."""
     from pathlib import Path
