@@ -3,12 +3,13 @@
 LeRobot 0.6.1 picks a decoder each time a ``LeRobotDataset`` is opened without ``video_backend``: it imports
 torchcodec and, where torchcodec cannot load FFmpeg's shared libraries (a fresh Debian machine has none),
 logs the whole loader error (five tracebacks, one per FFmpeg version tried) and falls back to PyAV, once per
-dataset opened, in every process. SC-VLA probes torchcodec once per process, without logging, and passes
-the result explicitly: to every ``LeRobotDataset`` the library opens (:func:`open_dataset`,
-:func:`video_backend`) and to ``lerobot-train`` (``--dataset.video_backend``). PyAV ships FFmpeg in its
-wheel and decodes AV1 (what ``lerobot-record`` writes), H.264 and HEVC, so no system package is needed;
-torchcodec, where it loads, is preferred because it is faster. ``SCVLA_VIDEO_BACKEND=pyav|torchcodec``
-overrides the choice. ``scvla-doctor`` reports it (:func:`decoder_report`).
+dataset opened, in every process. ``make setup`` links the FFmpeg libraries of PyAV's wheel for torchcodec
+(``scripts/bootstrap.sh``, docs/setup.md); wherever torchcodec still does not load, SC-VLA probes it once
+per process, without logging, and passes the result explicitly: to every ``LeRobotDataset`` the library
+opens (:func:`open_dataset`, :func:`video_backend`) and to ``lerobot-train`` (``--dataset.video_backend``).
+PyAV decodes AV1 (what ``lerobot-record`` writes), H.264 and HEVC with its own FFmpeg; torchcodec, where it
+loads, is preferred because it is faster. ``SCVLA_VIDEO_BACKEND=pyav|torchcodec`` overrides the choice.
+``scvla-doctor`` reports it (:func:`decoder_report`).
 """
 
 from __future__ import annotations
@@ -86,7 +87,7 @@ class CodecCheck:
 
 
 def _probe_codec(codec: str, vcodec: str, folder: Path, backend: str) -> CodecCheck:
-    """Writes a 4-frame 64x64 clip with LeRobot's encoder and decodes its frame 2 with LeRobot's decoder."""
+    """Writes an 8-frame 64x64 clip with LeRobot's encoder and decodes its frame 3 with LeRobot's decoder."""
     import numpy as np
     import torch
     from lerobot.configs.video import RGBEncoderConfig
@@ -97,15 +98,15 @@ def _probe_codec(codec: str, vcodec: str, folder: Path, backend: str) -> CodecCh
         frames.mkdir()
         from PIL import Image
 
-        for i in range(4):
-            img = np.full((64, 64, 3), 40 + 50 * i, dtype=np.uint8)
+        for i in range(8):
+            img = np.full((64, 64, 3), 40 + 20 * i, dtype=np.uint8)
             Image.fromarray(img).save(frames / f"frame-{i:06d}.png")
         video = folder / f"{frames.name}.mp4"
         encode_video_frames(frames, video, fps=10, video_encoder=RGBEncoderConfig(vcodec=vcodec, g=2))
-        out = decode_video_frames(video, [0.2], tolerance_s=1e-3, backend=backend)
+        out = decode_video_frames(video, [0.3], tolerance_s=1e-3, backend=backend)
         value = float(torch.as_tensor(out).float().mean()) * (255.0 if out.dtype.is_floating_point else 1.0)
-        if abs(value - 140.0) > 8.0:
-            return CodecCheck(codec, False, f"decoded frame 2 reads {value:.0f}, written as 140")
+        if abs(value - 100.0) > 8.0:
+            return CodecCheck(codec, False, f"decoded frame 3 reads {value:.0f}, written as 100")
         return CodecCheck(codec, True, f"written with {vcodec}, frame decoded by {backend}")
     except Exception as err:  # noqa: BLE001  (any failure is the answer of this check)
         text = str(err).strip().splitlines()

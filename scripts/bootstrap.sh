@@ -61,12 +61,39 @@ EXPORTS=$(PYTHON="$VENV/bin/python" scripts/setup_vulkan.sh) || {
   note "WARNING: no Vulkan device could be set up; rendering (and the render tests) will fail."
   note "         Run scripts/setup_vulkan.sh --check to see why."; EXPORTS=""; }
 
-# 4. The environment the Makefile and `source .venv/bin/activate` apply.
+# 4. FFmpeg for torchcodec. LeRobot decodes video with torchcodec, which loads FFmpeg's shared libraries
+#    (4 to 8) from the system; a fresh machine has none, and LeRobot then logs five tracebacks whenever it
+#    probes torchcodec. PyAV's wheel carries FFmpeg's libraries (under mangled names): link them under
+#    their sonames in $VENV/ffmpeg-libs and put that folder on LD_LIBRARY_PATH, unless torchcodec already
+#    loads (a system FFmpeg). Nothing is downloaded. If torchcodec still cannot load, SC-VLA uses PyAV.
+FFMPEG_EXPORT=""
+SITE=$("$VENV/bin/python" -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')
+if ! "$VENV/bin/python" -c 'import torchcodec' >/dev/null 2>&1 && [[ -d "$SITE/av.libs" ]]; then
+  FF="$ROOT/$VENV/ffmpeg-libs"
+  rm -rf "$FF" && mkdir -p "$FF"
+  for f in "$SITE"/av.libs/*; do ln -s "$f" "$FF/"; done  # the libraries' own dependencies ($ORIGIN)
+  for f in "$SITE"/av.libs/lib{avutil,avcodec,avformat,avdevice,avfilter,swscale,swresample}-*.so.*; do
+    [[ -e "$f" ]] || continue
+    name=$(basename "$f"); base=${name%%-*}; major=$(echo "$name" | sed -E 's/.*\.so\.([0-9]+).*/\1/')
+    ln -sf "$f" "$FF/$base.so.$major"
+  done
+  if LD_LIBRARY_PATH="$FF${LD_LIBRARY_PATH:+:$LD_LIBRARY_PATH}" "$VENV/bin/python" -c 'import torchcodec' \
+      >/dev/null 2>&1; then
+    FFMPEG_EXPORT="export LD_LIBRARY_PATH=\"$FF\${LD_LIBRARY_PATH:+:\$LD_LIBRARY_PATH}\""
+    note "torchcodec decodes video with PyAV's FFmpeg libraries ($FF)"
+  else
+    rm -rf "$FF"
+    note "torchcodec cannot load PyAV's FFmpeg libraries either; video is decoded with PyAV (scvla-doctor)"
+  fi
+fi
+
+# 5. The environment the Makefile and `source .venv/bin/activate` apply.
 ENV_FILE="$VENV/scvla-env.sh"
 {
   echo "# Written by scripts/bootstrap.sh: the environment SC-VLA's processes run in."
   echo "export PATH=\"$ROOT/$VENV/bin:\$PATH\""
-  [[ -n "$EXPORTS" ]] && echo "$EXPORTS"
+  if [[ -n "$EXPORTS" ]]; then echo "$EXPORTS"; fi
+  if [[ -n "$FFMPEG_EXPORT" ]]; then echo "$FFMPEG_EXPORT"; fi
 } > "$ENV_FILE"
 ACTIVATE="$VENV/bin/activate"
 if ! grep -q "scvla-env.sh" "$ACTIVATE"; then
