@@ -6,6 +6,7 @@ from pathlib import Path
 
 import pytest
 
+import lerobot_scvla.pipeline.stages  # noqa: F401  (registers the main job's stages)
 from lerobot_scvla.pipeline.stage import RunContext, registered_stages, run_stages
 from tests.conftest import venv_command
 

@@ -118,9 +118,11 @@ def relative(path: str | Path, ctx: RunContext) -> str:
 
 
 def registered_stages() -> list[Stage]:
-    """All stages, in run order."""
-    from lerobot_scvla.pipeline import stages  # noqa: F401  (imports register the stages)
+    """The stages registered so far, in run order.
 
+    The registry imports no stage: importing :mod:`lerobot_scvla.pipeline.stages` (as the main job does)
+    registers the main job's stages, so that stages depend on this module and never the reverse.
+    """
     return sorted(_REGISTRY.values(), key=lambda s: s.order)
 
 
