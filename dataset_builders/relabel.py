@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from lerobot_scvla import schema
+from lerobot_scvla import keys, schema
 from lerobot_scvla.categories import ALL_CATEGORIES
 from lerobot_scvla.scenes import PROCEDURAL, SPLITS, SceneKey
 from lerobot_scvla.schema import CandidateSource, FailureCause
@@ -154,7 +154,7 @@ def _to_numpy_frame(item: dict[str, Any], features: dict[str, Any]) -> dict[str,
         value = item[key]
         if ft["dtype"] in ("image", "video"):
             arr = value.numpy().transpose(1, 2, 0)
-            if key == schema.DEPTH:
+            if key == keys.DEPTH:
                 frame[key] = arr.astype(np.float32)
             else:
                 frame[key] = np.round(arr * 255.0).clip(0, 255).astype(np.uint8)
@@ -184,7 +184,7 @@ def relabel_dataset(cfg: RelabelConfig, provider: CandidateProvider | None = Non
     info = read_build_info(src.root) or {}
     params = info.get("params", {})
     seed = cfg.seed if cfg.seed is not None else params.get("seed")
-    if seed is None and schema.SCENE_SEED not in src.meta.features:
+    if seed is None and keys.SCENE_SEED not in src.meta.features:
         raise ValueError("The source has no build record: pass --seed (the scene seed it was built with).")
     assets = cfg.assets or params.get("assets") or PROCEDURAL
     k_frames = cfg.corrections_per_failure or params.get("corrections_per_failure") or 4
@@ -213,7 +213,7 @@ def relabel_dataset(cfg: RelabelConfig, provider: CandidateProvider | None = Non
     seen: set[int] = set()
     for i in range(len(src)):
         item = src[i]
-        fid = int(item[schema.FAILURE_ID])
+        fid = int(item[keys.FAILURE_ID])
         if fid < 0:
             out.add_frame(_to_numpy_frame(item, features))
             out.save_episode()
@@ -223,22 +223,22 @@ def relabel_dataset(cfg: RelabelConfig, provider: CandidateProvider | None = Non
             continue
         seen.add(fid)
         frame = _to_numpy_frame(item, features)
-        cause = FailureCause(int(frame[schema.ATTEMPT_CAUSE].reshape(-1)[0]))
+        cause = FailureCause(int(frame[keys.ATTEMPT_CAUSE].reshape(-1)[0]))
         key = SceneKey(
-            cats[int(frame[schema.SCENE_CATEGORY].reshape(-1)[0])],
-            SPLITS[int(frame[schema.SCENE_SPLIT].reshape(-1)[0])],
-            int(frame[schema.SCENE_SEED].reshape(-1)[0]) if schema.SCENE_SEED in frame else int(seed),
-            int(frame[schema.SCENE_INDEX].reshape(-1)[0]),
+            cats[int(frame[keys.SCENE_CATEGORY].reshape(-1)[0])],
+            SPLITS[int(frame[keys.SCENE_SPLIT].reshape(-1)[0])],
+            int(frame[keys.SCENE_SEED].reshape(-1)[0]) if keys.SCENE_SEED in frame else int(seed),
+            int(frame[keys.SCENE_INDEX].reshape(-1)[0]),
         )
         spec = world.load(key, assets=assets)
         ctx = FailureContext(
             task=frame["task"],
-            front=frame[schema.FRONT],
-            end_state=frame[schema.END_STATE],
-            depth=frame[schema.DEPTH][..., 0],
-            intrinsics=frame[schema.INTRINSICS].reshape(3, 3),
-            extrinsics=frame[schema.EXTRINSICS].reshape(3, 4),
-            failed_pose=frame[schema.ATTEMPT_POSE].reshape(9).astype(np.float32),
+            front=frame[keys.FRONT],
+            end_state=frame[keys.END_STATE],
+            depth=frame[keys.DEPTH][..., 0],
+            intrinsics=frame[keys.INTRINSICS].reshape(3, 3),
+            extrinsics=frame[keys.EXTRINSICS].reshape(3, 4),
+            failed_pose=frame[keys.ATTEMPT_POSE].reshape(9).astype(np.float32),
             cause=cause,
             scene_index=key.index,
         )
@@ -265,12 +265,12 @@ def relabel_dataset(cfg: RelabelConfig, provider: CandidateProvider | None = Non
                 stats["corrections_unverified"] += 1
                 continue
             new = dict(frame)
-            new[schema.CANDIDATES] = padded.reshape(features[schema.CANDIDATES]["shape"])
-            new[schema.CANDIDATE_SCORES] = pscores
-            new[schema.CANDIDATE_MASK] = mask
-            new[schema.CANDIDATE_SOURCE] = np.array([int(CandidateSource.LEARNED)], dtype=np.int64)
-            new[schema.ACTION] = action.astype(np.float32)
-            new[schema.CANDIDATE_INDEX] = np.array([k], dtype=np.int64)
+            new[keys.CANDIDATES] = padded.reshape(features[keys.CANDIDATES]["shape"])
+            new[keys.CANDIDATE_SCORES] = pscores
+            new[keys.CANDIDATE_MASK] = mask
+            new[keys.CANDIDATE_SOURCE] = np.array([int(CandidateSource.LEARNED)], dtype=np.int64)
+            new[keys.ACTION] = action.astype(np.float32)
+            new[keys.CANDIDATE_INDEX] = np.array([k], dtype=np.int64)
             out.add_frame(new)
             out.save_episode()
     out.finalize()

@@ -34,7 +34,7 @@ from dataset_builders.candidates import Candidates, privileged_candidates
 from dataset_builders.config import BuildDatasetConfig
 from dataset_builders.geometry import make_poses, tilt, to_world_points
 from dataset_builders.jobs import SUCCESS, SampleJob
-from lerobot_scvla import schema
+from lerobot_scvla import keys, schema
 from lerobot_scvla.camera import back_project
 from lerobot_scvla.categories import ALL_CATEGORIES
 from lerobot_scvla.pose import FORWARD, POINT
@@ -98,26 +98,26 @@ def make_frame(
         cand = cand.reshape(-1)
         source = candidates.source
     return {
-        schema.FRONT: front.rgb,
-        schema.END_STATE: end_state.rgb,
-        schema.DEPTH: front.depth.astype(np.float32),
-        schema.INTRINSICS: front.intrinsics.astype(np.float32).reshape(-1),
-        schema.EXTRINSICS: front.extrinsics.astype(np.float32).reshape(-1),
-        schema.ATTEMPT_POSE: np.asarray(pose, dtype=np.float32),
-        schema.ATTEMPT_SUCCESS: _scalar(int(result.success), np.int64),
-        schema.ATTEMPT_CAUSE: _scalar(int(cause), np.int64),
-        schema.CANDIDATES: cand,
-        schema.CANDIDATE_SCORES: scores,
-        schema.CANDIDATE_MASK: mask,
-        schema.CANDIDATE_SOURCE: _scalar(int(source), np.int64),
-        schema.ACTION: np.asarray(action, dtype=np.float32),
-        schema.FAILURE_ID: _scalar(failure_id, np.int64),
-        schema.CANDIDATE_INDEX: _scalar(candidate_index, np.int64),
-        schema.SCENE_INDEX: _scalar(spec.key.index, np.int64),
-        schema.SCENE_CATEGORY: _scalar(CATEGORY_INDEX[spec.key.category], np.int64),
-        schema.SCENE_SPLIT: _scalar(SPLITS.index(spec.key.split), np.int64),
-        schema.SCENE_SEED: _scalar(spec.key.seed, np.int64),
-        schema.DISPLACEMENT: _scalar(result.displacement, np.float32),
+        keys.FRONT: front.rgb,
+        keys.END_STATE: end_state.rgb,
+        keys.DEPTH: front.depth.astype(np.float32),
+        keys.INTRINSICS: front.intrinsics.astype(np.float32).reshape(-1),
+        keys.EXTRINSICS: front.extrinsics.astype(np.float32).reshape(-1),
+        keys.ATTEMPT_POSE: np.asarray(pose, dtype=np.float32),
+        keys.ATTEMPT_SUCCESS: _scalar(int(result.success), np.int64),
+        keys.ATTEMPT_CAUSE: _scalar(int(cause), np.int64),
+        keys.CANDIDATES: cand,
+        keys.CANDIDATE_SCORES: scores,
+        keys.CANDIDATE_MASK: mask,
+        keys.CANDIDATE_SOURCE: _scalar(int(source), np.int64),
+        keys.ACTION: np.asarray(action, dtype=np.float32),
+        keys.FAILURE_ID: _scalar(failure_id, np.int64),
+        keys.CANDIDATE_INDEX: _scalar(candidate_index, np.int64),
+        keys.SCENE_INDEX: _scalar(spec.key.index, np.int64),
+        keys.SCENE_CATEGORY: _scalar(CATEGORY_INDEX[spec.key.category], np.int64),
+        keys.SCENE_SPLIT: _scalar(SPLITS.index(spec.key.split), np.int64),
+        keys.SCENE_SEED: _scalar(spec.key.seed, np.int64),
+        keys.DISPLACEMENT: _scalar(result.displacement, np.float32),
         "task": spec.task,
     }
 

@@ -31,8 +31,7 @@ from pathlib import Path
 
 import torch
 
-from lerobot_scvla import prompts, schema
-from lerobot_scvla.envs import keys
+from lerobot_scvla import keys, prompts
 from lerobot_scvla.policy.decoding import constrained_decode, free_decode
 from lerobot_scvla.policy.train import offline_env
 
@@ -65,7 +64,7 @@ def _policy_and_processors(policy_type: str, ds):
 
     stats = dict(ds.meta.stats)
     if policy_type == "act":
-        size = ds.meta.features[schema.FRONT]["shape"][:2]
+        size = ds.meta.features[keys.FRONT]["shape"][:2]
         cfg = ACTConfig(
             device="cpu",
             push_to_hub=False,
@@ -74,7 +73,7 @@ def _policy_and_processors(policy_type: str, ds):
             pretrained_backbone_weights=None,
             use_vae=False,
             input_features={
-                schema.FRONT: PolicyFeature(FeatureType.VISUAL, (3, *size)),
+                keys.FRONT: PolicyFeature(FeatureType.VISUAL, (3, *size)),
                 "observation.state": PolicyFeature(FeatureType.STATE, (1,)),
             },
         )
@@ -177,13 +176,13 @@ def decode_stats(checkpoint: Path, root: Path, repo_id: str, samples: int, max_n
     for i in range(min(samples, len(ds))):
         item = ds[i]
         obs = {
-            schema.FRONT: item[schema.FRONT][None],
-            keys.ATTEMPT_INDEX: torch.zeros(1, 1),
+            keys.FRONT: item[keys.FRONT][None],
+            keys.OBS_ATTEMPT_INDEX: torch.zeros(1, 1),
             "task": [item["task"]],
         }
         batch = pre(obs)
         text = batch["scvla.prompts"][0][prompts.FAST]["text"]
-        images = [(prompts.FRONT_IMAGE, batch[schema.FRONT][0])]
+        images = [(prompts.FRONT_IMAGE, batch[keys.FRONT][0])]
         ids = policy.tokenizer.encode(text)
         for mode in ("constrained", "free"):
             with torch.no_grad():

@@ -29,6 +29,7 @@ from collections import Counter
 from pathlib import Path
 from typing import Any
 
+from lerobot_scvla import keys
 from lerobot_scvla.eval_runner import EnvFlags, EvalResult, format_table, run_lerobot_eval
 from lerobot_scvla.rollout_log import EnvAttemptRecord, read_records
 from lerobot_scvla.schema import ANSWERED_CAUSES, FailureCause
@@ -79,7 +80,6 @@ def detection_accuracy(
     import torch
     from lerobot.policies.factory import make_pre_post_processors
 
-    from lerobot_scvla import schema
     from lerobot_scvla.policy.modeling_scvla import SCVLAPolicy
     from lerobot_scvla.video_decoding import open_dataset
 
@@ -93,12 +93,12 @@ def detection_accuracy(
     cause_n = Counter()
     for i in range(len(ds)):
         item = ds[i]
-        fid = int(item[schema.FAILURE_ID])
+        fid = int(item[keys.FAILURE_ID])
         if fid >= 0:
             if fid in seen_failures:
                 continue
             seen_failures.add(fid)
-        truth = FailureCause(int(item[schema.ATTEMPT_CAUSE]))
+        truth = FailureCause(int(item[keys.ATTEMPT_CAUSE]))
         key = truth.word
         if len(p_yes.setdefault(key, [])) >= limit:
             continue

@@ -17,32 +17,8 @@ from __future__ import annotations
 from enum import IntEnum
 from typing import Any
 
+from lerobot_scvla import keys
 from lerobot_scvla.pose import POSE_DIM, POSE_NAMES
-
-# --------------------------------------------------------------------------------------------------- keys
-FRONT = "observation.images.front"
-END_STATE = "observation.images.end_state"
-DEPTH = "observation.images.depth"
-INTRINSICS = "observation.camera.intrinsics"
-EXTRINSICS = "observation.camera.extrinsics"
-ATTEMPT_POSE = "observation.attempt.pose"
-ATTEMPT_SUCCESS = "observation.attempt.success"
-ATTEMPT_CAUSE = "observation.attempt.cause"
-CANDIDATES = "observation.expert.candidates"
-CANDIDATE_SCORES = "observation.expert.scores"
-CANDIDATE_MASK = "observation.expert.mask"
-CANDIDATE_SOURCE = "observation.expert.source"
-ACTION = "action"
-FAILURE_ID = "failure_id"
-CANDIDATE_INDEX = "candidate_index"
-SCENE_INDEX = "scene.index"
-SCENE_CATEGORY = "scene.category"
-SCENE_SPLIT = "scene.split"
-SCENE_SEED = "scene.seed"
-DISPLACEMENT = "attempt.displacement"
-
-RGB_KEYS = (FRONT, END_STATE)
-IMAGE_KEYS = (FRONT, END_STATE, DEPTH)
 
 MAX_CANDIDATES = 8
 """Expert candidates are padded to this many rows; ``observation.expert.mask`` marks the real ones."""
@@ -106,15 +82,15 @@ class CandidateSource(IntEnum):
 
 
 EXCLUDED_FROM_NORMALIZATION = (
-    INTRINSICS,
-    EXTRINSICS,
-    ATTEMPT_POSE,
-    ATTEMPT_SUCCESS,
-    ATTEMPT_CAUSE,
-    CANDIDATES,
-    CANDIDATE_SCORES,
-    CANDIDATE_MASK,
-    CANDIDATE_SOURCE,
+    keys.INTRINSICS,
+    keys.EXTRINSICS,
+    keys.ATTEMPT_POSE,
+    keys.ATTEMPT_SUCCESS,
+    keys.ATTEMPT_CAUSE,
+    keys.CANDIDATES,
+    keys.CANDIDATE_SCORES,
+    keys.CANDIDATE_MASK,
+    keys.CANDIDATE_SOURCE,
 )
 """Geometry and labels: never normalized by LeRobot's normalizer (constants would be zeroed by MEAN_STD).
 
@@ -143,35 +119,36 @@ def dataset_features(image_size: int, max_candidates: int = MAX_CANDIDATES) -> d
     depth = _image(image_size, image_size, 1)
     depth["info"] = {"is_depth_map": True, "depth_unit": "m"}
     return {
-        FRONT: _image(image_size, image_size, 3),
-        END_STATE: _image(image_size, image_size, 3),
-        DEPTH: depth,
-        INTRINSICS: _vector(9, list(INTRINSICS_NAMES)),
-        EXTRINSICS: _vector(12, list(EXTRINSICS_NAMES)),
-        ATTEMPT_POSE: _vector(POSE_DIM, list(POSE_NAMES)),
-        ATTEMPT_SUCCESS: _vector(1, ["success"], "int64"),
-        ATTEMPT_CAUSE: _vector(1, ["cause"], "int64"),
-        CANDIDATES: _vector(max_candidates * POSE_DIM),
-        CANDIDATE_SCORES: _vector(max_candidates),
-        CANDIDATE_MASK: _vector(max_candidates, None, "int64"),
-        CANDIDATE_SOURCE: _vector(1, ["source"], "int64"),
-        ACTION: _vector(POSE_DIM, list(POSE_NAMES)),
-        FAILURE_ID: _vector(1, None, "int64"),
-        CANDIDATE_INDEX: _vector(1, None, "int64"),
-        SCENE_INDEX: _vector(1, None, "int64"),
-        SCENE_CATEGORY: _vector(1, None, "int64"),
-        SCENE_SPLIT: _vector(1, None, "int64"),
-        SCENE_SEED: _vector(1, None, "int64"),
-        DISPLACEMENT: _vector(1),
+        keys.FRONT: _image(image_size, image_size, 3),
+        keys.END_STATE: _image(image_size, image_size, 3),
+        keys.DEPTH: depth,
+        keys.INTRINSICS: _vector(9, list(INTRINSICS_NAMES)),
+        keys.EXTRINSICS: _vector(12, list(EXTRINSICS_NAMES)),
+        keys.ATTEMPT_POSE: _vector(POSE_DIM, list(POSE_NAMES)),
+        keys.ATTEMPT_SUCCESS: _vector(1, ["success"], "int64"),
+        keys.ATTEMPT_CAUSE: _vector(1, ["cause"], "int64"),
+        keys.CANDIDATES: _vector(max_candidates * POSE_DIM),
+        keys.CANDIDATE_SCORES: _vector(max_candidates),
+        keys.CANDIDATE_MASK: _vector(max_candidates, None, "int64"),
+        keys.CANDIDATE_SOURCE: _vector(1, ["source"], "int64"),
+        keys.ACTION: _vector(POSE_DIM, list(POSE_NAMES)),
+        keys.FAILURE_ID: _vector(1, None, "int64"),
+        keys.CANDIDATE_INDEX: _vector(1, None, "int64"),
+        keys.SCENE_INDEX: _vector(1, None, "int64"),
+        keys.SCENE_CATEGORY: _vector(1, None, "int64"),
+        keys.SCENE_SPLIT: _vector(1, None, "int64"),
+        keys.SCENE_SEED: _vector(1, None, "int64"),
+        keys.DISPLACEMENT: _vector(1),
     }
 
 
-def check_features(features: dict[str, Any], required: tuple[str, ...] = (FRONT, ACTION)) -> None:
+def check_features(features: dict[str, Any], required: tuple[str, ...] = (keys.FRONT, keys.ACTION)) -> None:
     """Raises ``KeyError`` naming each missing feature and what provides it."""
     missing = [k for k in required if k not in features]
     if missing:
         raise KeyError(
             f"The dataset lacks feature(s) {missing}. SC-VLA datasets are built with scvla-build-dataset; "
-            f"for another dataset, name its keys (e.g. --policy.front_key=<its RGB camera> for {FRONT!r}; "
+            "for another dataset, name its keys (e.g. --policy.front_key=<its RGB camera> for "
+            f"{keys.FRONT!r}; "
             "LeRobot's --rename_map when fine-tuning a checkpoint)."
         )

@@ -1,8 +1,7 @@
 import pytest
 from lerobot.configs import FeatureType, NormalizationMode, PolicyFeature
 
-from lerobot_scvla import schema
-from lerobot_scvla.envs import keys
+from lerobot_scvla import keys
 from lerobot_scvla.envs.configuration_sapien import SapienArticulatedEnvConfig
 from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
 
@@ -37,7 +36,7 @@ def test_scvla_validate_features_names_the_problem():
     cfg.output_features = {"action": PolicyFeature(FeatureType.ACTION, (9,))}
     with pytest.raises(ValueError, match="--policy.front_key"):
         cfg.validate_features()
-    cfg.input_features = {schema.FRONT: PolicyFeature(FeatureType.VISUAL, (3, 64, 64))}
+    cfg.input_features = {keys.FRONT: PolicyFeature(FeatureType.VISUAL, (3, 64, 64))}
     cfg.validate_features()
     cfg.output_features = {"action": PolicyFeature(FeatureType.ACTION, (7,))}
     with pytest.raises(ValueError, match="9-float"):
@@ -51,8 +50,8 @@ def test_env_config_shares_the_scene_flags():
     cfg = SapienArticulatedEnvConfig(task="Box", split="test_b", max_attempts=3)
     assert cfg.categories == ["Box"]
     assert cfg.gym_kwargs["max_attempts"] == 3
-    assert cfg.features_map[keys.PIXELS_FRONT] == schema.FRONT
-    assert cfg.features_map[keys.RAW_DEPTH] == schema.DEPTH
+    assert cfg.features_map[keys.PIXELS_FRONT] == keys.FRONT
+    assert cfg.features_map[keys.RAW_DEPTH] == keys.DEPTH
     with pytest.raises(ValueError, match="split"):
         SapienArticulatedEnvConfig(split="validation")
     with pytest.raises(ValueError, match="max_attempts"):

@@ -2,19 +2,19 @@ import numpy as np
 import pytest
 import torch
 
-from lerobot_scvla import schema
+from lerobot_scvla import keys, schema
 from lerobot_scvla.pose import POSE_DIM
 from lerobot_scvla.schema import CandidateSource, FailureCause
 
 
 def test_feature_shapes():
     f = schema.dataset_features(64)
-    assert f[schema.FRONT]["shape"] == (64, 64, 3)
-    assert f[schema.DEPTH]["shape"] == (64, 64, 1)
-    assert f[schema.DEPTH]["info"]["is_depth_map"] is True
-    assert f[schema.ACTION]["shape"] == (POSE_DIM,)
-    assert f[schema.CANDIDATES]["shape"] == (schema.MAX_CANDIDATES * POSE_DIM,)
-    assert f[schema.INTRINSICS]["shape"] == (9,) and f[schema.EXTRINSICS]["shape"] == (12,)
+    assert f[keys.FRONT]["shape"] == (64, 64, 3)
+    assert f[keys.DEPTH]["shape"] == (64, 64, 1)
+    assert f[keys.DEPTH]["info"]["is_depth_map"] is True
+    assert f[keys.ACTION]["shape"] == (POSE_DIM,)
+    assert f[keys.CANDIDATES]["shape"] == (schema.MAX_CANDIDATES * POSE_DIM,)
+    assert f[keys.INTRINSICS]["shape"] == (9,) and f[keys.EXTRINSICS]["shape"] == (12,)
     assert all(len(ft["shape"]) == 1 for k, ft in f.items() if ft["dtype"] != "image"), (
         "flat for dataset tools"
     )
@@ -41,26 +41,26 @@ def test_missing_feature_error_names_the_fix():
 def _frame(size: int, rng: np.random.Generator) -> dict:
     k = schema.MAX_CANDIDATES
     return {
-        schema.FRONT: rng.integers(0, 255, (size, size, 3), dtype=np.uint8),
-        schema.END_STATE: rng.integers(0, 255, (size, size, 3), dtype=np.uint8),
-        schema.DEPTH: rng.uniform(0.5, 6.0, (size, size, 1)).astype(np.float32),
-        schema.INTRINSICS: np.eye(3, dtype=np.float32).reshape(-1),
-        schema.EXTRINSICS: np.eye(3, 4, dtype=np.float32).reshape(-1),
-        schema.ATTEMPT_POSE: rng.normal(size=9).astype(np.float32),
-        schema.ATTEMPT_SUCCESS: np.array([0], dtype=np.int64),
-        schema.ATTEMPT_CAUSE: np.array([int(FailureCause.ROTATION)], dtype=np.int64),
-        schema.CANDIDATES: rng.normal(size=k * 9).astype(np.float32),
-        schema.CANDIDATE_SCORES: rng.uniform(size=k).astype(np.float32),
-        schema.CANDIDATE_MASK: np.array([1, 1] + [0] * (k - 2), dtype=np.int64),
-        schema.CANDIDATE_SOURCE: np.array([int(CandidateSource.PRIVILEGED_NOISE)], dtype=np.int64),
-        schema.ACTION: rng.normal(size=9).astype(np.float32),
-        schema.FAILURE_ID: np.array([3], dtype=np.int64),
-        schema.CANDIDATE_INDEX: np.array([1], dtype=np.int64),
-        schema.SCENE_INDEX: np.array([7], dtype=np.int64),
-        schema.SCENE_CATEGORY: np.array([0], dtype=np.int64),
-        schema.SCENE_SPLIT: np.array([0], dtype=np.int64),
-        schema.SCENE_SEED: np.array([0], dtype=np.int64),
-        schema.DISPLACEMENT: np.array([0.02], dtype=np.float32),
+        keys.FRONT: rng.integers(0, 255, (size, size, 3), dtype=np.uint8),
+        keys.END_STATE: rng.integers(0, 255, (size, size, 3), dtype=np.uint8),
+        keys.DEPTH: rng.uniform(0.5, 6.0, (size, size, 1)).astype(np.float32),
+        keys.INTRINSICS: np.eye(3, dtype=np.float32).reshape(-1),
+        keys.EXTRINSICS: np.eye(3, 4, dtype=np.float32).reshape(-1),
+        keys.ATTEMPT_POSE: rng.normal(size=9).astype(np.float32),
+        keys.ATTEMPT_SUCCESS: np.array([0], dtype=np.int64),
+        keys.ATTEMPT_CAUSE: np.array([int(FailureCause.ROTATION)], dtype=np.int64),
+        keys.CANDIDATES: rng.normal(size=k * 9).astype(np.float32),
+        keys.CANDIDATE_SCORES: rng.uniform(size=k).astype(np.float32),
+        keys.CANDIDATE_MASK: np.array([1, 1] + [0] * (k - 2), dtype=np.int64),
+        keys.CANDIDATE_SOURCE: np.array([int(CandidateSource.PRIVILEGED_NOISE)], dtype=np.int64),
+        keys.ACTION: rng.normal(size=9).astype(np.float32),
+        keys.FAILURE_ID: np.array([3], dtype=np.int64),
+        keys.CANDIDATE_INDEX: np.array([1], dtype=np.int64),
+        keys.SCENE_INDEX: np.array([7], dtype=np.int64),
+        keys.SCENE_CATEGORY: np.array([0], dtype=np.int64),
+        keys.SCENE_SPLIT: np.array([0], dtype=np.int64),
+        keys.SCENE_SEED: np.array([0], dtype=np.int64),
+        keys.DISPLACEMENT: np.array([0.02], dtype=np.float32),
         "task": "open the drawer",
     }
 
@@ -87,14 +87,14 @@ def test_schema_makes_a_lerobot_dataset_that_loads_back(tmp_path):
 
     loaded = LeRobotDataset("local/scvla_schema", root=root, depth_output_unit="m")
     assert loaded.num_episodes == 2 and len(loaded) == 2
-    assert schema.DEPTH in loaded.meta.depth_keys
+    assert keys.DEPTH in loaded.meta.depth_keys
     item = loaded[1]
     want = frames[1]
-    rgb = (item[schema.FRONT] * 255).round().to(torch.uint8).permute(1, 2, 0).numpy()
-    np.testing.assert_array_equal(rgb, want[schema.FRONT])  # lossless
-    depth = item[schema.DEPTH].permute(1, 2, 0).numpy()
-    np.testing.assert_allclose(depth, want[schema.DEPTH], rtol=1e-6)  # metres, lossless
-    np.testing.assert_allclose(item[schema.INTRINSICS].numpy().reshape(3, 3), np.eye(3))
-    np.testing.assert_allclose(item[schema.CANDIDATES].numpy(), want[schema.CANDIDATES], rtol=1e-6)
-    assert int(item[schema.ATTEMPT_CAUSE]) == int(FailureCause.ROTATION)
+    rgb = (item[keys.FRONT] * 255).round().to(torch.uint8).permute(1, 2, 0).numpy()
+    np.testing.assert_array_equal(rgb, want[keys.FRONT])  # lossless
+    depth = item[keys.DEPTH].permute(1, 2, 0).numpy()
+    np.testing.assert_allclose(depth, want[keys.DEPTH], rtol=1e-6)  # metres, lossless
+    np.testing.assert_allclose(item[keys.INTRINSICS].numpy().reshape(3, 3), np.eye(3))
+    np.testing.assert_allclose(item[keys.CANDIDATES].numpy(), want[keys.CANDIDATES], rtol=1e-6)
+    assert int(item[keys.ATTEMPT_CAUSE]) == int(FailureCause.ROTATION)
     assert item["task"] == "open the drawer"

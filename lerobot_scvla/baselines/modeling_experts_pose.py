@@ -11,9 +11,9 @@ import torch
 from lerobot.policies.pretrained import PreTrainedPolicy
 from torch import Tensor
 
+from lerobot_scvla import keys
 from lerobot_scvla.baselines.configuration_experts_pose import ExpertsPoseConfig
 from lerobot_scvla.baselines.untrained import UntrainedPose
-from lerobot_scvla.envs import keys
 from lerobot_scvla.experts.base import ExpertFeedback
 from lerobot_scvla.experts.learned import LearnedExpert, LearnedExpertConfig
 from lerobot_scvla.experts.views import RGBDView
@@ -68,13 +68,13 @@ class ExpertsPosePolicy(UntrainedPose, PreTrainedPolicy):
 
     def _decide(self, batch: dict[str, Any], i: int) -> np.ndarray:
         start = time.perf_counter()
-        attempt = _int(batch, keys.ATTEMPT_INDEX, i, 0)
-        scene = _int(batch, keys.SCENE_INDEX, i, -1)
+        attempt = _int(batch, keys.OBS_ATTEMPT_INDEX, i, 0)
+        scene = _int(batch, keys.OBS_SCENE_INDEX, i, -1)
         cached = self._episodes.get(i)
         calls, asked = [], {}
         if attempt <= 0 or cached is None or cached[0] != scene:
             # One candidate per attempt the env allows (attempt.max), out of the top_k shown to reasoning.
-            budget = _int(batch, keys.ATTEMPT_MAX, i, self.config.top_k)
+            budget = _int(batch, keys.OBS_ATTEMPT_MAX, i, self.config.top_k)
             feedback = self.experts.zero_shot(self._view(batch, i), max(1, min(budget, self.config.top_k)))
             self._episodes[i] = (scene, feedback)
             calls = list(feedback.calls)

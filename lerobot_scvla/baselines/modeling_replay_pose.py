@@ -10,9 +10,9 @@ import torch
 from lerobot.policies.pretrained import PreTrainedPolicy
 from torch import Tensor
 
+from lerobot_scvla import keys
 from lerobot_scvla.baselines.configuration_replay_pose import ReplayPoseConfig
 from lerobot_scvla.baselines.untrained import UntrainedPose
-from lerobot_scvla.envs import keys
 from lerobot_scvla.pose import POSE_DIM, STOP_POSE
 
 
@@ -60,10 +60,10 @@ class ReplayPosePolicy(UntrainedPose, PreTrainedPolicy):
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Tensor], **kwargs: Any) -> Tensor:
         """``(B, 1, 9)`` poses for the batch's scenes and attempts."""
-        for key in (keys.SCENE_INDEX, keys.ATTEMPT_INDEX):
+        for key in (keys.OBS_SCENE_INDEX, keys.OBS_ATTEMPT_INDEX):
             if key not in batch:
                 raise KeyError(f"scvla_replay needs {key!r} in the observation (the sapien_articulated env).")
-        scenes = batch[keys.SCENE_INDEX].reshape(-1).long().tolist()
-        attempts = batch[keys.ATTEMPT_INDEX].reshape(-1).long().tolist()
+        scenes = batch[keys.OBS_SCENE_INDEX].reshape(-1).long().tolist()
+        attempts = batch[keys.OBS_ATTEMPT_INDEX].reshape(-1).long().tolist()
         rows = [self._lookup(s, a) for s, a in zip(scenes, attempts, strict=True)]
         return torch.tensor(rows, dtype=torch.float32, device=self._dummy.device).unsqueeze(1)

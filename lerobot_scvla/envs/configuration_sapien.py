@@ -9,8 +9,7 @@ from lerobot.configs import FeatureType, PolicyFeature
 from lerobot.envs.configs import EnvConfig
 from lerobot.processor import PolicyProcessorPipeline
 
-from lerobot_scvla import schema
-from lerobot_scvla.envs import keys
+from lerobot_scvla import keys
 from lerobot_scvla.pose import POSE_DIM
 from lerobot_scvla.scenes import SceneFlags
 
@@ -57,7 +56,7 @@ class SapienArticulatedEnvConfig(SceneFlags, EnvConfig):
             raise ValueError(f"image_size must be >= 32, got {self.image_size}.")
         size = (self.image_size, self.image_size)
         self.features = {
-            schema.ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(POSE_DIM,)),
+            keys.ACTION: PolicyFeature(type=FeatureType.ACTION, shape=(POSE_DIM,)),
             keys.PIXELS_FRONT: PolicyFeature(type=FeatureType.VISUAL, shape=(*size, 3)),
             keys.PIXELS_END_STATE: PolicyFeature(type=FeatureType.VISUAL, shape=(*size, 3)),
             keys.RAW_DEPTH: PolicyFeature(type=FeatureType.VISUAL, shape=(*size, 1)),
@@ -72,18 +71,18 @@ class SapienArticulatedEnvConfig(SceneFlags, EnvConfig):
         if self.state_placeholder:
             self.features[keys.RAW_STATE_PLACEHOLDER] = PolicyFeature(type=FeatureType.STATE, shape=(1,))
         self.features_map = {
-            schema.ACTION: schema.ACTION,
+            keys.ACTION: keys.ACTION,
             keys.PIXELS_FRONT: keys.FRONT,
             keys.PIXELS_END_STATE: keys.END_STATE,
             keys.RAW_DEPTH: keys.DEPTH,
             keys.RAW_INTRINSICS: keys.INTRINSICS,
             keys.RAW_EXTRINSICS: keys.EXTRINSICS,
             keys.RAW_ATTEMPT_POSE: keys.ATTEMPT_POSE,
-            keys.RAW_ATTEMPT_INDEX: keys.ATTEMPT_INDEX,
-            keys.RAW_ATTEMPT_MAX: keys.ATTEMPT_MAX,
-            keys.RAW_SCENE_INDEX: keys.SCENE_INDEX,
-            keys.RAW_SCENE_CATEGORY: keys.SCENE_CATEGORY,
-            keys.RAW_STATE_PLACEHOLDER: keys.STATE_PLACEHOLDER,
+            keys.RAW_ATTEMPT_INDEX: keys.OBS_ATTEMPT_INDEX,
+            keys.RAW_ATTEMPT_MAX: keys.OBS_ATTEMPT_MAX,
+            keys.RAW_SCENE_INDEX: keys.OBS_SCENE_INDEX,
+            keys.RAW_SCENE_CATEGORY: keys.OBS_SCENE_CATEGORY,
+            keys.RAW_STATE_PLACEHOLDER: keys.OBS_STATE_PLACEHOLDER,
         }
 
     @property

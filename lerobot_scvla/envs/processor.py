@@ -14,7 +14,7 @@ from typing import Any
 from lerobot.configs import FeatureType, PipelineFeatureType, PolicyFeature
 from lerobot.processor import ObservationProcessorStep, ProcessorStepRegistry
 
-from lerobot_scvla.envs import keys
+from lerobot_scvla import keys
 
 
 @ProcessorStepRegistry.register(name="sapien_observation_processor")
@@ -24,8 +24,8 @@ class SapienObservationStep(ObservationProcessorStep):
 
     def observation(self, observation: dict[str, Any]) -> dict[str, Any]:
         """Renames and permutes the depth map; leaves every other key as it is."""
-        if keys.DEPTH_AFTER_LEROBOT in observation:
-            depth = observation.pop(keys.DEPTH_AFTER_LEROBOT)
+        if keys.OBS_DEPTH_AFTER_LEROBOT in observation:
+            depth = observation.pop(keys.OBS_DEPTH_AFTER_LEROBOT)
             if depth.dim() == 3:  # an unbatched H×W×1
                 depth = depth.unsqueeze(0)
             if depth.shape[-1] != 1:
@@ -39,7 +39,7 @@ class SapienObservationStep(ObservationProcessorStep):
         """Declares the renamed depth feature (channel-first)."""
         out = {ft: dict(feats) for ft, feats in features.items()}
         obs = out.get(PipelineFeatureType.OBSERVATION, {})
-        if keys.DEPTH_AFTER_LEROBOT in obs:
-            h, w, c = obs.pop(keys.DEPTH_AFTER_LEROBOT).shape
+        if keys.OBS_DEPTH_AFTER_LEROBOT in obs:
+            h, w, c = obs.pop(keys.OBS_DEPTH_AFTER_LEROBOT).shape
             obs[keys.DEPTH] = PolicyFeature(type=FeatureType.VISUAL, shape=(c, h, w))
         return out

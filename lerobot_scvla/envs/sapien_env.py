@@ -25,8 +25,8 @@ import numpy as np
 from gymnasium import spaces
 from numpy.typing import NDArray
 
+from lerobot_scvla import keys
 from lerobot_scvla.categories import ALL_CATEGORIES, check_category
-from lerobot_scvla.envs import keys
 from lerobot_scvla.pose import POSE_DIM, is_stop, orthonormalize
 from lerobot_scvla.rollout_log import EnvAttemptRecord, append_record
 from lerobot_scvla.scenes import PROCEDURAL, SceneKey

@@ -28,7 +28,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from lerobot_scvla import schema
+from lerobot_scvla import keys
 from lerobot_scvla.categories import ALL_CATEGORIES
 from lerobot_scvla.experts.views import RGBDView
 from lerobot_scvla.scenes import PROCEDURAL, SPLITS, SceneKey
@@ -127,20 +127,20 @@ def load_position_samples(
     ds = open_dataset(repo_id, root=root, depth_output_unit="m")
     params = (read_build_info(ds.root) or {}).get("params", {})
     seed, assets = params.get("seed"), params.get("assets", PROCEDURAL)
-    has_seed = schema.SCENE_SEED in ds.meta.features
+    has_seed = keys.SCENE_SEED in ds.meta.features
     if dense_labels and seed is None and not has_seed:
         raise ValueError(
-            f"{ds.root} records no scene seed (neither {schema.SCENE_SEED} nor meta/scvla_build.json) to "
+            f"{ds.root} records no scene seed (neither {keys.SCENE_SEED} nor meta/scvla_build.json) to "
             "regenerate its scenes from: pass --dataset.dense_labels=false to train on the interaction "
             "labels alone."
         )
-    keys = [schema.SCENE_CATEGORY, schema.SCENE_SPLIT, schema.SCENE_INDEX]
-    keys += [schema.SCENE_SEED] if has_seed else []
-    facts = [schema.ATTEMPT_POSE, schema.ACTION, schema.ATTEMPT_SUCCESS, schema.ATTEMPT_CAUSE]
-    table = ds.hf_dataset.with_format(None).select_columns(keys + facts)
+    scene_columns = [keys.SCENE_CATEGORY, keys.SCENE_SPLIT, keys.SCENE_INDEX]
+    scene_columns += [keys.SCENE_SEED] if has_seed else []
+    facts = [keys.ATTEMPT_POSE, keys.ACTION, keys.ATTEMPT_SUCCESS, keys.ATTEMPT_CAUSE]
+    table = ds.hf_dataset.with_format(None).select_columns(scene_columns + facts)
     groups: OrderedDict[tuple[int, ...], list[dict]] = OrderedDict()
     for i, row in enumerate(table):
-        key = tuple(_scalar(row[c]) for c in keys)
+        key = tuple(_scalar(row[c]) for c in scene_columns)
         groups.setdefault(key, []).append({"index": i, **row})  # type: ignore[arg-type]
     cats = list(ALL_CATEGORIES)
     samples: list[PositionSample] = []
@@ -152,19 +152,19 @@ def load_position_samples(
             break
         first = ds[rows[0]["index"]]
         view = RGBDView.create(
-            first[schema.FRONT],
-            first[schema.DEPTH],
-            first[schema.INTRINSICS],
-            first[schema.EXTRINSICS],
+            first[keys.FRONT],
+            first[keys.DEPTH],
+            first[keys.INTRINSICS],
+            first[keys.EXTRINSICS],
             first["task"],
         )
         contacts, labels = [], []
         seen: set[tuple[int, int, float]] = set()
         for row in rows:
             label = contact_label(
-                bool(_scalar(row[schema.ATTEMPT_SUCCESS])), FailureCause(_scalar(row[schema.ATTEMPT_CAUSE]))
+                bool(_scalar(row[keys.ATTEMPT_SUCCESS])), FailureCause(_scalar(row[keys.ATTEMPT_CAUSE]))
             )
-            for pose, lab in ((row[schema.ATTEMPT_POSE], label), (row[schema.ACTION], 1.0)):
+            for pose, lab in ((row[keys.ATTEMPT_POSE], label), (row[keys.ACTION], 1.0)):
                 if lab is None:
                     continue
                 point = np.asarray(pose, dtype=np.float64).reshape(-1)[:3]

@@ -7,7 +7,7 @@ from dataclasses import dataclass, field
 from lerobot.configs import FeatureType, NormalizationMode, PreTrainedConfig
 from lerobot.optim import AdamWConfig, CosineDecayWithWarmupSchedulerConfig
 
-from lerobot_scvla import schema
+from lerobot_scvla import keys
 from lerobot_scvla.config_mixins import OneFrameOnePose
 from lerobot_scvla.policy import processor_steps  # noqa: F401  (registers the processor steps by name)
 from lerobot_scvla.pose import POSE_DIM
@@ -139,8 +139,8 @@ class SCVLAConfig(OneFrameOnePose, PreTrainedConfig):
         }
     )
     image_size: int = 128
-    front_key: str = schema.FRONT
-    end_state_key: str = schema.END_STATE
+    front_key: str = keys.FRONT
+    end_state_key: str = keys.END_STATE
     max_corrections: int = 3
 
     optimizer_lr: float = 3e-4
@@ -198,9 +198,9 @@ class SCVLAConfig(OneFrameOnePose, PreTrainedConfig):
     expert: str = "depth"
     expert_radius: float = 0.06
     expert_path: str = ""
-    depth_key: str = schema.DEPTH
+    depth_key: str = keys.DEPTH
     depth_unit: str = "m"
-    intrinsics_key: str = schema.INTRINSICS
+    intrinsics_key: str = keys.INTRINSICS
     rollout_log: str = ""
 
     # Hugging Face backbones (--policy.backbone=<model id or folder>; docs/backbones.md).

@@ -37,8 +37,7 @@ from lerobot.configs import PreTrainedConfig
 from lerobot.policies.pretrained import PreTrainedPolicy
 from torch import Tensor
 
-from lerobot_scvla import pose_text, prompts, schema
-from lerobot_scvla.envs import keys as env_keys
+from lerobot_scvla import keys, pose_text, prompts
 from lerobot_scvla.experts.factory import make_expert
 from lerobot_scvla.policy.backbones import asset_files, make_backbone
 from lerobot_scvla.policy.configuration_scvla import FAST_RESAMPLE, SCVLAConfig
@@ -233,13 +232,13 @@ class SCVLAPolicy(PreTrainedPolicy):
     # -------------------------------------------------------------------------------------- training
 
     def _family_images(self, batch: dict[str, Any], family: str, i: int) -> list[tuple[str, Tensor]] | None:
-        keys = {
+        image_keys = {
             prompts.FRONT_IMAGE: self.config.front_key,
             prompts.END_STATE_IMAGE: self.config.end_state_key,
         }
         out = []
         for role in prompts.FAMILY_IMAGES[family]:
-            img = batch.get(keys[role])
+            img = batch.get(image_keys[role])
             if not isinstance(img, Tensor):
                 return None
             out.append((role, img[i]))
@@ -442,8 +441,8 @@ class SCVLAPolicy(PreTrainedPolicy):
 
     def _decide(self, batch: dict[str, Any], i: int) -> np.ndarray:
         start = time.perf_counter()
-        attempt = _scalar(batch.get(env_keys.ATTEMPT_INDEX), i, 0)
-        budget = _scalar(batch.get(env_keys.ATTEMPT_MAX), i, 0)
+        attempt = _scalar(batch.get(keys.OBS_ATTEMPT_INDEX), i, 0)
+        budget = _scalar(batch.get(keys.OBS_ATTEMPT_MAX), i, 0)
         if budget > 0 and self.config.max_corrections > budget - 1:
             raise ValueError(
                 f"--policy.max_corrections={self.config.max_corrections} asks for more corrections than the "
@@ -510,19 +509,19 @@ class SCVLAPolicy(PreTrainedPolicy):
                     self.config.depth_unit,
                 )
         intrinsics = _row(batch.get(self.config.intrinsics_key), i)
-        extrinsics = _row(batch.get(schema.EXTRINSICS), i)
-        oracle_success = batch.get(env_keys.ORACLE_SUCCESS)
-        oracle_cause = batch.get(env_keys.ORACLE_CAUSE)
+        extrinsics = _row(batch.get(keys.EXTRINSICS), i)
+        oracle_success = batch.get(keys.OBS_ORACLE_SUCCESS)
+        oracle_cause = batch.get(keys.OBS_ORACLE_CAUSE)
         return SlowObservation(
             task=task,
             images=images,
-            executed_pose=_row(batch.get(schema.ATTEMPT_POSE), i),
+            executed_pose=_row(batch.get(keys.ATTEMPT_POSE), i),
             normalizer=PoseNormalizer(scale, offset),
             depth=depth,
             intrinsics=None if intrinsics is None else intrinsics.reshape(3, 3),
             extrinsics=None if extrinsics is None else extrinsics.reshape(3, 4),
             attempt=attempt,
-            scene_index=_scalar(batch.get(env_keys.SCENE_INDEX), i, -1),
+            scene_index=_scalar(batch.get(keys.OBS_SCENE_INDEX), i, -1),
             oracle_success=None if oracle_success is None else bool(_scalar(oracle_success, i, 0)),
             oracle_cause=None if oracle_cause is None else FailureCause(_scalar(oracle_cause, i, 0)),
         )
@@ -545,7 +544,7 @@ class SCVLAPolicy(PreTrainedPolicy):
         else:
             raw = pose
         record = PolicyAttemptRecord(
-            scene_index=_scalar(batch.get(env_keys.SCENE_INDEX), i, -1),
+            scene_index=_scalar(batch.get(keys.OBS_SCENE_INDEX), i, -1),
             attempt=attempt,
             system=system,  # type: ignore[arg-type]
             prompts=dict(trace.prompts),
@@ -564,7 +563,7 @@ def _category(batch: dict[str, Any], i: int) -> str:
     """The scene's category name from the env's ``observation.scene.category`` index, else ``""``."""
     from lerobot_scvla.categories import ALL_CATEGORIES
 
-    index = _scalar(batch.get(env_keys.SCENE_CATEGORY), i, -1)
+    index = _scalar(batch.get(keys.OBS_SCENE_CATEGORY), i, -1)
     names = list(ALL_CATEGORIES)
     return names[index] if 0 <= index < len(names) else ""
 

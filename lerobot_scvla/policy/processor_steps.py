@@ -29,8 +29,8 @@ from lerobot.configs import PipelineFeatureType, PolicyFeature
 from lerobot.lerobot_types import EnvTransition, TransitionKey
 from lerobot.processor import ProcessorStep, ProcessorStepRegistry
 
+from lerobot_scvla import keys, pose_text, prompts
 from lerobot_scvla import pose as pose_lib
-from lerobot_scvla import pose_text, prompts, schema
 from lerobot_scvla.schema import ANSWERED_CAUSES, FailureCause
 
 # Keys the pre-processor adds (observation.* so LeRobot's converters keep them).
@@ -42,7 +42,7 @@ CANDIDATES_NORMALIZED = "observation.scvla.candidates"
 PACK_INFO = "scvla.pack"
 PROMPTS = "scvla.prompts"
 """Per frame: ``{family: {"text": prompt, "answer": slot values or None}}``."""
-CANDIDATE_INDEX_KEYS = (schema.CANDIDATE_INDEX, "observation.expert.candidate_index")
+CANDIDATE_INDEX_KEYS = (keys.CANDIDATE_INDEX, "observation.expert.candidate_index")
 
 
 def _complementary(transition: EnvTransition) -> dict[str, Any]:
@@ -80,7 +80,7 @@ class ResizeImagesStep(ProcessorStep):
         size: output height and width.
     """
 
-    keys: list[str] = field(default_factory=lambda: list(schema.RGB_KEYS))
+    keys: list[str] = field(default_factory=lambda: list(keys.RGB_KEYS))
     size: int = 128
 
     @override
@@ -139,8 +139,8 @@ class PackPosesStep(_SameFeatures):
         candidates_key: the padded expert candidates.
     """
 
-    attempt_key: str = schema.ATTEMPT_POSE
-    candidates_key: str = schema.CANDIDATES
+    attempt_key: str = keys.ATTEMPT_POSE
+    candidates_key: str = keys.CANDIDATES
 
     @override
     def __call__(self, transition: EnvTransition) -> EnvTransition:
@@ -274,7 +274,7 @@ class PromptStep(_SameFeatures):
         end_state_key: the end-state image (its presence enables detection and cause).
     """
 
-    end_state_key: str = schema.END_STATE
+    end_state_key: str = keys.END_STATE
 
     @override
     def __call__(self, transition: EnvTransition) -> EnvTransition:
@@ -290,8 +290,8 @@ class PromptStep(_SameFeatures):
         attempt = obs.get(ATTEMPT_POSE_NORMALIZED)
         attempt_bins = quantize_tensor(attempt) if isinstance(attempt, torch.Tensor) else None
         slow_inputs = attempt_bins is not None and isinstance(obs.get(self.end_state_key), torch.Tensor)
-        success = _flat_int(obs.get(schema.ATTEMPT_SUCCESS), batch)
-        cause = _flat_int(obs.get(schema.ATTEMPT_CAUSE), batch)
+        success = _flat_int(obs.get(keys.ATTEMPT_SUCCESS), batch)
+        cause = _flat_int(obs.get(keys.ATTEMPT_CAUSE), batch)
         cand_bins, cand_index, cand_valid = self._candidates(obs, comp, action, batch)
 
         rendered: list[dict[str, dict[str, Any]]] = []
@@ -336,7 +336,7 @@ class PromptStep(_SameFeatures):
         cand = obs.get(CANDIDATES_NORMALIZED)
         if not isinstance(cand, torch.Tensor) or not isinstance(action, torch.Tensor):
             return None, [], []
-        mask = obs.get(schema.CANDIDATE_MASK)
+        mask = obs.get(keys.CANDIDATE_MASK)
         mask = mask.reshape(batch, -1).bool() if isinstance(mask, torch.Tensor) else None
         given = next(
             (_flat_int(src.get(k), batch) for src in (comp, obs) for k in CANDIDATE_INDEX_KEYS if k in src),

@@ -21,8 +21,8 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from lerobot_scvla import keys, schema
 from lerobot_scvla import pose as pose_lib
-from lerobot_scvla import schema
 from lerobot_scvla.schema import CandidateSource, FailureCause
 
 TASKS = ("open the drawer", "open the door", "open the lid")
@@ -159,19 +159,19 @@ def build_synthetic_dataset(
     def frame(scene: SyntheticScene, success: bool) -> dict:
         front, end = _images(rng, scene, image_size, success)
         return {
-            schema.FRONT: front,
-            schema.END_STATE: end,
-            schema.DEPTH: scene.depth[..., None],
-            schema.INTRINSICS: scene.intrinsics.astype(np.float32).reshape(-1),
-            schema.EXTRINSICS: extrinsics.reshape(-1),
-            schema.CANDIDATES: np.zeros(schema.MAX_CANDIDATES * 9, np.float32),
-            schema.CANDIDATE_SCORES: np.zeros(schema.MAX_CANDIDATES, np.float32),
-            schema.CANDIDATE_MASK: np.zeros(schema.MAX_CANDIDATES, np.int64),
-            schema.CANDIDATE_SOURCE: np.array([CandidateSource.NONE], np.int64),
-            schema.SCENE_INDEX: np.array([scene_index], np.int64),
-            schema.SCENE_CATEGORY: np.array([0], np.int64),
-            schema.SCENE_SPLIT: np.array([0], np.int64),
-            schema.SCENE_SEED: np.array([0], np.int64),
+            keys.FRONT: front,
+            keys.END_STATE: end,
+            keys.DEPTH: scene.depth[..., None],
+            keys.INTRINSICS: scene.intrinsics.astype(np.float32).reshape(-1),
+            keys.EXTRINSICS: extrinsics.reshape(-1),
+            keys.CANDIDATES: np.zeros(schema.MAX_CANDIDATES * 9, np.float32),
+            keys.CANDIDATE_SCORES: np.zeros(schema.MAX_CANDIDATES, np.float32),
+            keys.CANDIDATE_MASK: np.zeros(schema.MAX_CANDIDATES, np.int64),
+            keys.CANDIDATE_SOURCE: np.array([CandidateSource.NONE], np.int64),
+            keys.SCENE_INDEX: np.array([scene_index], np.int64),
+            keys.SCENE_CATEGORY: np.array([0], np.int64),
+            keys.SCENE_SPLIT: np.array([0], np.int64),
+            keys.SCENE_SEED: np.array([0], np.int64),
             "task": scene.task,
         }
 
@@ -180,13 +180,13 @@ def build_synthetic_dataset(
         f = frame(scene, True)
         f.update(
             {
-                schema.ATTEMPT_POSE: scene.pose.astype(np.float32),
-                schema.ATTEMPT_SUCCESS: np.array([1], np.int64),
-                schema.ATTEMPT_CAUSE: np.array([FailureCause.NONE], np.int64),
-                schema.ACTION: scene.pose.astype(np.float32),
-                schema.FAILURE_ID: np.array([-1], np.int64),
-                schema.CANDIDATE_INDEX: np.array([-1], np.int64),
-                schema.DISPLACEMENT: np.array([0.2], np.float32),
+                keys.ATTEMPT_POSE: scene.pose.astype(np.float32),
+                keys.ATTEMPT_SUCCESS: np.array([1], np.int64),
+                keys.ATTEMPT_CAUSE: np.array([FailureCause.NONE], np.int64),
+                keys.ACTION: scene.pose.astype(np.float32),
+                keys.FAILURE_ID: np.array([-1], np.int64),
+                keys.CANDIDATE_INDEX: np.array([-1], np.int64),
+                keys.DISPLACEMENT: np.array([0.2], np.float32),
             }
         )
         ds.add_frame(f)
@@ -205,19 +205,19 @@ def build_synthetic_dataset(
             f = frame(scene, False)
             f.update(
                 {
-                    schema.ATTEMPT_POSE: bad.astype(np.float32),
-                    schema.ATTEMPT_SUCCESS: np.array([0], np.int64),
-                    schema.ATTEMPT_CAUSE: np.array([cause], np.int64),
-                    schema.CANDIDATES: padded.reshape(-1),
-                    schema.CANDIDATE_SCORES: (np.linspace(1.0, 0.5, schema.MAX_CANDIDATES) * mask).astype(
+                    keys.ATTEMPT_POSE: bad.astype(np.float32),
+                    keys.ATTEMPT_SUCCESS: np.array([0], np.int64),
+                    keys.ATTEMPT_CAUSE: np.array([cause], np.int64),
+                    keys.CANDIDATES: padded.reshape(-1),
+                    keys.CANDIDATE_SCORES: (np.linspace(1.0, 0.5, schema.MAX_CANDIDATES) * mask).astype(
                         np.float32
                     ),
-                    schema.CANDIDATE_MASK: mask,
-                    schema.CANDIDATE_SOURCE: np.array([CandidateSource.PRIVILEGED_NOISE], np.int64),
-                    schema.ACTION: cands[k].astype(np.float32),
-                    schema.FAILURE_ID: np.array([fid], np.int64),
-                    schema.CANDIDATE_INDEX: np.array([k], np.int64),
-                    schema.DISPLACEMENT: np.array([0.0], np.float32),
+                    keys.CANDIDATE_MASK: mask,
+                    keys.CANDIDATE_SOURCE: np.array([CandidateSource.PRIVILEGED_NOISE], np.int64),
+                    keys.ACTION: cands[k].astype(np.float32),
+                    keys.FAILURE_ID: np.array([fid], np.int64),
+                    keys.CANDIDATE_INDEX: np.array([k], np.int64),
+                    keys.DISPLACEMENT: np.array([0.0], np.float32),
                 }
             )
             ds.add_frame(f)

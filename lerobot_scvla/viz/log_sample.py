@@ -21,7 +21,7 @@ import numpy as np
 import rerun as rr
 from numpy.typing import NDArray
 
-from lerobot_scvla import schema
+from lerobot_scvla import keys, schema
 from lerobot_scvla.categories import ALL_CATEGORIES
 from lerobot_scvla.scenes import SPLITS, SceneKey
 from lerobot_scvla.schema import CandidateSource, FailureCause
@@ -30,7 +30,7 @@ from lerobot_scvla.viz.views import AttemptView, CameraFrame, Candidates, Episod
 
 logger = logging.getLogger(__name__)
 
-SCVLA_REQUIRED = (schema.FRONT, schema.INTRINSICS, schema.EXTRINSICS, schema.ATTEMPT_POSE)
+SCVLA_REQUIRED = (keys.FRONT, keys.INTRINSICS, keys.EXTRINSICS, keys.ATTEMPT_POSE)
 """A dataset with these features is drawn as SC-VLA samples (in 3-D); any other as a plain dataset."""
 
 META_KEYS = ("index", "episode_index", "frame_index", "timestamp", "task_index")
@@ -82,12 +82,12 @@ def scene_key_of(frame: Mapping[str, Any], seed: int) -> SceneKey | None:
 
     The frame's own ``scene.seed`` wins; ``seed`` is for datasets built before the schema stored it.
     """
-    if schema.SCENE_INDEX not in frame:
+    if keys.SCENE_INDEX not in frame:
         return None
-    if schema.SCENE_SEED in frame:
-        seed = _int(frame, schema.SCENE_SEED, seed)
-    cats, idx = list(ALL_CATEGORIES), _int(frame, schema.SCENE_INDEX, -1)
-    cat, split = _int(frame, schema.SCENE_CATEGORY, -1), _int(frame, schema.SCENE_SPLIT, -1)
+    if keys.SCENE_SEED in frame:
+        seed = _int(frame, keys.SCENE_SEED, seed)
+    cats, idx = list(ALL_CATEGORIES), _int(frame, keys.SCENE_INDEX, -1)
+    cat, split = _int(frame, keys.SCENE_CATEGORY, -1), _int(frame, keys.SCENE_SPLIT, -1)
     if idx < 0 or not 0 <= cat < len(cats) or not 0 <= split < len(SPLITS):
         return None
     return SceneKey(cats[cat], SPLITS[split], seed, idx)
@@ -148,25 +148,25 @@ def sample_view(
         affordance: an ``(H, W)`` affordance mask to show instead of regenerating one.
         heatmap: an optional ``(H, W)`` position-expert heat map.
     """
-    front = to_hwc_uint8(frame[schema.FRONT])
+    front = to_hwc_uint8(frame[keys.FRONT])
     h, w = front.shape[:2]
     cam = CameraFrame(
-        intrinsics=_vec(frame, schema.INTRINSICS).reshape(3, 3),
-        extrinsics=_vec(frame, schema.EXTRINSICS).reshape(3, 4),
+        intrinsics=_vec(frame, keys.INTRINSICS).reshape(3, 3),
+        extrinsics=_vec(frame, keys.EXTRINSICS).reshape(3, 4),
         width=w,
         height=h,
         front=front,
-        depth=to_hw_depth(frame[schema.DEPTH], depth_unit) if schema.DEPTH in frame else None,
+        depth=to_hw_depth(frame[keys.DEPTH], depth_unit) if keys.DEPTH in frame else None,
     )
-    success = bool(_int(frame, schema.ATTEMPT_SUCCESS, 0)) if schema.ATTEMPT_SUCCESS in frame else None
+    success = bool(_int(frame, keys.ATTEMPT_SUCCESS, 0)) if keys.ATTEMPT_SUCCESS in frame else None
     cause = (
-        FailureCause(_int(frame, schema.ATTEMPT_CAUSE, 0)).word if schema.ATTEMPT_CAUSE in frame else "none"
+        FailureCause(_int(frame, keys.ATTEMPT_CAUSE, 0)).word if keys.ATTEMPT_CAUSE in frame else "none"
     )
-    disp = _vec(frame, schema.DISPLACEMENT)
-    end = to_hwc_uint8(frame[schema.END_STATE]) if schema.END_STATE in frame else None
+    disp = _vec(frame, keys.DISPLACEMENT)
+    end = to_hwc_uint8(frame[keys.END_STATE]) if keys.END_STATE in frame else None
     attempt = AttemptView(
         index=0,
-        pose=_vec(frame, schema.ATTEMPT_POSE).reshape(9),
+        pose=_vec(frame, keys.ATTEMPT_POSE).reshape(9),
         system="fast",
         success=success,
         cause=cause,
@@ -175,25 +175,25 @@ def sample_view(
         end_state=end,
     )
     reference = None
-    action = _vec(frame, schema.ACTION)
+    action = _vec(frame, keys.ACTION)
     if action is not None and not np.allclose(action.reshape(9), attempt.pose, atol=1e-6):
         reference = AttemptView(
             index=1, pose=action.reshape(9), system="action", success=True, label="action (verified)"
         )
     candidates: list[Candidates] = []
     facts: dict[str, str] = {}
-    source = CandidateSource(_int(frame, schema.CANDIDATE_SOURCE, 0)).name.lower()
-    if schema.CANDIDATES in frame:
-        poses = _vec(frame, schema.CANDIDATES).reshape(-1, 9)
-        mask = _vec(frame, schema.CANDIDATE_MASK)
+    source = CandidateSource(_int(frame, keys.CANDIDATE_SOURCE, 0)).name.lower()
+    if keys.CANDIDATES in frame:
+        poses = _vec(frame, keys.CANDIDATES).reshape(-1, 9)
+        mask = _vec(frame, keys.CANDIDATE_MASK)
         keep = np.ones(len(poses), bool) if mask is None else mask.reshape(-1)[: len(poses)] > 0
-        scores = _vec(frame, schema.CANDIDATE_SCORES, np.zeros(len(poses))).reshape(-1)[: len(poses)]
+        scores = _vec(frame, keys.CANDIDATE_SCORES, np.zeros(len(poses))).reshape(-1)[: len(poses)]
         if keep.any():
             candidates.append(Candidates(poses[keep], scores[keep], source))
     key = scene_key_of(frame, seed if seed is not None else 0)
     if key is not None:
         facts["scene"] = f"{key.category} / {key.split} / index {key.index}"
-    for name, k in (("failure id", schema.FAILURE_ID), ("candidate index", schema.CANDIDATE_INDEX)):
+    for name, k in (("failure id", keys.FAILURE_ID), ("candidate index", keys.CANDIDATE_INDEX)):
         if k in frame:
             facts[name] = str(_int(frame, k, -1))
     facts["candidate source"] = source

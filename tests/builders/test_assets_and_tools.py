@@ -8,7 +8,7 @@ import subprocess
 import numpy as np
 import pytest
 
-from lerobot_scvla import schema
+from lerobot_scvla import keys, schema
 from lerobot_scvla.policy.train import offline_env
 from lerobot_scvla.scenes import shape_in_split
 from tests.builders.conftest import build_tiny_dataset
@@ -37,7 +37,7 @@ def test_build_from_a_partnet_folder(render_device, tmp_path):
     )
     ds = LeRobotDataset(built.repo_id, root=built.root, depth_output_unit="m")
     assert len(ds) == 3
-    successes = [int(ds[i][schema.ATTEMPT_SUCCESS]) for i in range(len(ds))]
+    successes = [int(ds[i][keys.ATTEMPT_SUCCESS]) for i in range(len(ds))]
     assert sorted(successes) == [0, 1, 1]
     assert ds.meta.tasks.index[0] in ("open the door", "open the drawer")
 
@@ -69,12 +69,12 @@ def test_lerobot_edit_dataset_deletes_and_splits(tiny_dataset, tmp_path):
     deleted = LeRobotDataset(f"{tiny_dataset.repo_id}_deleted", root=out, depth_output_unit="m")
     assert len(deleted) == len(original) - 2
     np.testing.assert_array_equal(
-        deleted[0][schema.CANDIDATES].numpy(), original[1][schema.CANDIDATES].numpy()
+        deleted[0][keys.CANDIDATES].numpy(), original[1][keys.CANDIDATES].numpy()
     )
-    assert deleted.meta.stats[schema.INTRINSICS]["mean"].shape == (9,)
+    assert deleted.meta.stats[keys.INTRINSICS]["mean"].shape == (9,)
 
     parts = split_dataset(original, splits={"a": 0.5, "b": 0.5}, output_dir=tmp_path / "split")
     assert sum(len(p) for p in parts.values()) == len(original)
     first = parts["a"][0]
-    assert first[schema.EXTRINSICS].shape == (12,)
-    assert first[schema.CANDIDATES].reshape(-1, 9).shape == (schema.MAX_CANDIDATES, 9)
+    assert first[keys.EXTRINSICS].shape == (12,)
+    assert first[keys.CANDIDATES].reshape(-1, 9).shape == (schema.MAX_CANDIDATES, 9)

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 import torch
 
-from lerobot_scvla import schema
+from lerobot_scvla import keys, schema
 from lerobot_scvla.categories import ALL_CATEGORIES
 from lerobot_scvla.scenes import SPLITS, SceneKey
 from lerobot_scvla.schema import ANSWERED_CAUSES, CandidateSource, FailureCause
@@ -24,10 +24,10 @@ def loaded(tiny_dataset):
 
 def scene_key(item, seed: int) -> SceneKey:
     return SceneKey(
-        list(ALL_CATEGORIES)[int(item[schema.SCENE_CATEGORY])],
-        SPLITS[int(item[schema.SCENE_SPLIT])],
+        list(ALL_CATEGORIES)[int(item[keys.SCENE_CATEGORY])],
+        SPLITS[int(item[keys.SCENE_SPLIT])],
         seed,
-        int(item[schema.SCENE_INDEX]),
+        int(item[keys.SCENE_INDEX]),
     )
 
 
@@ -39,45 +39,45 @@ def test_dataset_follows_the_schema(tiny_dataset, loaded):
     for key, ft in expected.items():
         assert ds.meta.features[key]["dtype"] == ft["dtype"], key
         assert tuple(ds.meta.features[key]["shape"]) == tuple(ft["shape"]), key
-    assert ds.meta.features[schema.DEPTH]["info"]["is_depth_map"] is True
+    assert ds.meta.features[keys.DEPTH]["info"]["is_depth_map"] is True
     assert ds.meta.info.codebase_version == "v3.0" and not ds.meta.video_keys
     frames = flags["num_success"] + flags["num_failure"] * flags["corrections_per_failure"]
     assert len(ds) == ds.meta.total_episodes == frames  # one frame per episode
     item = items[0]
-    assert item[schema.FRONT].shape == (3, size, size) and item[schema.DEPTH].shape == (1, size, size)
-    assert 3.0 < float(item[schema.DEPTH].max()) < 10.0  # metres, not millimetres
+    assert item[keys.FRONT].shape == (3, size, size) and item[keys.DEPTH].shape == (1, size, size)
+    assert 3.0 < float(item[keys.DEPTH].max()) < 10.0  # metres, not millimetres
     assert len(ds.meta.tasks) >= 2 and all(len(task.split()) >= 3 for task in ds.meta.tasks.index)
 
 
 def test_successes_and_failures_of_every_cause(tiny_dataset, loaded):
     _, items = loaded
     flags = tiny_dataset.flags
-    successes = [it for it in items if int(it[schema.FAILURE_ID]) < 0]
+    successes = [it for it in items if int(it[keys.FAILURE_ID]) < 0]
     assert len(successes) == flags["num_success"]
     for it in successes:
-        assert int(it[schema.ATTEMPT_SUCCESS]) == 1 and int(it[schema.ATTEMPT_CAUSE]) == FailureCause.NONE
-        assert torch.equal(it[schema.ATTEMPT_POSE], it[schema.ACTION])
-        assert int(it[schema.CANDIDATE_MASK].sum()) == 0 and int(it[schema.CANDIDATE_INDEX]) == -1
-        assert int(it[schema.CANDIDATE_SOURCE]) == CandidateSource.NONE
-        assert float(it[schema.DISPLACEMENT]) > 0.1
+        assert int(it[keys.ATTEMPT_SUCCESS]) == 1 and int(it[keys.ATTEMPT_CAUSE]) == FailureCause.NONE
+        assert torch.equal(it[keys.ATTEMPT_POSE], it[keys.ACTION])
+        assert int(it[keys.CANDIDATE_MASK].sum()) == 0 and int(it[keys.CANDIDATE_INDEX]) == -1
+        assert int(it[keys.CANDIDATE_SOURCE]) == CandidateSource.NONE
+        assert float(it[keys.DISPLACEMENT]) > 0.1
     failures: dict[int, list] = {}
     for it in items:
-        if int(it[schema.FAILURE_ID]) >= 0:
-            failures.setdefault(int(it[schema.FAILURE_ID]), []).append(it)
+        if int(it[keys.FAILURE_ID]) >= 0:
+            failures.setdefault(int(it[keys.FAILURE_ID]), []).append(it)
     assert sorted(failures) == list(range(flags["num_failure"]))
     causes = set()
     for group in failures.values():
-        assert [int(it[schema.CANDIDATE_INDEX]) for it in group] == list(
+        assert [int(it[keys.CANDIDATE_INDEX]) for it in group] == list(
             range(flags["corrections_per_failure"])
         )
         first = group[0]
-        causes.add(FailureCause(int(first[schema.ATTEMPT_CAUSE])))
-        assert int(first[schema.ATTEMPT_SUCCESS]) == 0 and float(first[schema.DISPLACEMENT]) <= 0.1
-        assert int(first[schema.CANDIDATE_SOURCE]) == CandidateSource.PRIVILEGED_NOISE
-        assert int(first[schema.CANDIDATE_MASK].sum()) == schema.MAX_CANDIDATES
-        assert torch.all(first[schema.CANDIDATE_SCORES][:-1] >= first[schema.CANDIDATE_SCORES][1:])
+        causes.add(FailureCause(int(first[keys.ATTEMPT_CAUSE])))
+        assert int(first[keys.ATTEMPT_SUCCESS]) == 0 and float(first[keys.DISPLACEMENT]) <= 0.1
+        assert int(first[keys.CANDIDATE_SOURCE]) == CandidateSource.PRIVILEGED_NOISE
+        assert int(first[keys.CANDIDATE_MASK].sum()) == schema.MAX_CANDIDATES
+        assert torch.all(first[keys.CANDIDATE_SCORES][:-1] >= first[keys.CANDIDATE_SCORES][1:])
         for it in group[1:]:  # the frames of a failure differ only in k and the correction
-            for key in (schema.ATTEMPT_POSE, schema.CANDIDATES, schema.FRONT, schema.END_STATE):
+            for key in (keys.ATTEMPT_POSE, keys.CANDIDATES, keys.FRONT, keys.END_STATE):
                 assert torch.equal(it[key], first[key])
     assert set(ANSWERED_CAUSES) <= causes
 
@@ -91,13 +91,13 @@ def test_every_action_succeeds_and_every_failed_pose_fails_in_the_env(tiny_datas
     seed = tiny_dataset.flags["seed"]
     for it in items:
         spec = world.load(scene_key(it, seed))
-        assert world.execute(it[schema.ACTION].numpy().astype(np.float64)).success
-        if int(it[schema.ATTEMPT_SUCCESS]) == 0:
-            pose = it[schema.ATTEMPT_POSE].numpy().astype(np.float64)
+        assert world.execute(it[keys.ACTION].numpy().astype(np.float64)).success
+        if int(it[keys.ATTEMPT_SUCCESS]) == 0:
+            pose = it[keys.ATTEMPT_POSE].numpy().astype(np.float64)
             result = world.execute(pose)
             assert not result.success
-            assert failure_cause(spec, pose, False) == int(it[schema.ATTEMPT_CAUSE])
-            assert abs(result.displacement - float(it[schema.DISPLACEMENT])) < 1e-5
+            assert failure_cause(spec, pose, False) == int(it[keys.ATTEMPT_CAUSE])
+            assert abs(result.displacement - float(it[keys.DISPLACEMENT])) < 1e-5
 
 
 def test_stored_views_match_the_scene(tiny_dataset, loaded):
@@ -108,10 +108,10 @@ def test_stored_views_match_the_scene(tiny_dataset, loaded):
     it = items[0]
     world.load(scene_key(it, tiny_dataset.flags["seed"]))
     obs = world.render()
-    assert np.array_equal(np.round(it[schema.FRONT].numpy().transpose(1, 2, 0) * 255), obs.rgb)
-    assert np.allclose(it[schema.INTRINSICS].numpy().reshape(3, 3), obs.intrinsics)
-    assert np.allclose(it[schema.EXTRINSICS].numpy().reshape(3, 4), obs.extrinsics)
-    assert int(it[schema.SCENE_SEED]) == tiny_dataset.flags["seed"]
+    assert np.array_equal(np.round(it[keys.FRONT].numpy().transpose(1, 2, 0) * 255), obs.rgb)
+    assert np.allclose(it[keys.INTRINSICS].numpy().reshape(3, 3), obs.intrinsics)
+    assert np.allclose(it[keys.EXTRINSICS].numpy().reshape(3, 4), obs.extrinsics)
+    assert int(it[keys.SCENE_SEED]) == tiny_dataset.flags["seed"]
 
 
 def test_build_record_and_card(tiny_dataset):
@@ -172,9 +172,9 @@ def test_relabel_swaps_in_expert_candidates(tiny_dataset, tmp_path):
     sources = set()
     for i in range(len(ds)):
         it = ds[i]
-        sources.add(int(it[schema.CANDIDATE_SOURCE]))
+        sources.add(int(it[keys.CANDIDATE_SOURCE]))
         world.load(scene_key(it, tiny_dataset.flags["seed"]))
-        assert world.execute(it[schema.ACTION].numpy().astype(np.float64)).success
+        assert world.execute(it[keys.ACTION].numpy().astype(np.float64)).success
     assert sources == {CandidateSource.NONE, CandidateSource.LEARNED}
     info = json.loads((root / "meta" / "scvla_build.json").read_text())
     assert info["candidate_source"] == "learned" and info["relabel_stats"]["failures"] == 6

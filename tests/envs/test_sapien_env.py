@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from lerobot_scvla.envs import keys
+from lerobot_scvla import keys
 from lerobot_scvla.pose import STOP_POSE
 from lerobot_scvla.schema import FailureCause
 

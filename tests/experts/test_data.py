@@ -62,7 +62,7 @@ def test_relabel_with_the_learned_experts(tiny_dataset, position_checkpoint, tmp
     """``scvla-relabel-dataset --experts=learned``: failure frames get the learned experts' candidates."""
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
-    from lerobot_scvla import schema
+    from lerobot_scvla import keys
     from lerobot_scvla.schema import CandidateSource
 
     root = tmp_path / "relabelled"
@@ -80,10 +80,10 @@ def test_relabel_with_the_learned_experts(tiny_dataset, position_checkpoint, tmp
     info = json.loads((root / "meta" / "scvla_build.json").read_text())
     assert info["experts"] == "learned" and info["relabel_stats"]["failures"] >= 1
     ds = LeRobotDataset("local/scvla_tiny_learned", root=root, depth_output_unit="m")
-    failures = [ds[i] for i in range(len(ds)) if int(ds[i][schema.FAILURE_ID]) >= 0]
+    failures = [ds[i] for i in range(len(ds)) if int(ds[i][keys.FAILURE_ID]) >= 0]
     assert failures
     for item in failures:
-        assert int(item[schema.CANDIDATE_SOURCE]) == CandidateSource.LEARNED
-        cands = item[schema.CANDIDATES].numpy().reshape(-1, 9)[item[schema.CANDIDATE_MASK].numpy() == 1]
+        assert int(item[keys.CANDIDATE_SOURCE]) == CandidateSource.LEARNED
+        cands = item[keys.CANDIDATES].numpy().reshape(-1, 9)[item[keys.CANDIDATE_MASK].numpy() == 1]
         assert len(cands) >= 1
         np.testing.assert_allclose(np.linalg.norm(cands[:, 3:6], axis=1), 1.0, atol=1e-5)

@@ -12,16 +12,16 @@ from tests.experts.conftest import plane_view
 
 
 def _batch(views, attempt: int, scenes):
-    from lerobot_scvla.envs import keys
+    from lerobot_scvla import keys
 
     return {
         keys.FRONT: torch.stack([torch.from_numpy(v.rgb).permute(2, 0, 1).float() / 255.0 for v in views]),
         keys.DEPTH: torch.stack([torch.from_numpy(v.depth)[None] for v in views]),
         keys.INTRINSICS: torch.stack([torch.from_numpy(v.intrinsics).float().reshape(-1) for v in views]),
         keys.EXTRINSICS: torch.stack([torch.from_numpy(v.extrinsics).float() for v in views]),
-        keys.ATTEMPT_INDEX: torch.full((len(views), 1), float(attempt)),
-        keys.ATTEMPT_MAX: torch.full((len(views), 1), 4.0),
-        keys.SCENE_INDEX: torch.tensor([[float(s)] for s in scenes]),
+        keys.OBS_ATTEMPT_INDEX: torch.full((len(views), 1), float(attempt)),
+        keys.OBS_ATTEMPT_MAX: torch.full((len(views), 1), 4.0),
+        keys.OBS_SCENE_INDEX: torch.tensor([[float(s)] for s in scenes]),
         "task": [v.task for v in views],
     }
 
@@ -56,9 +56,9 @@ def test_one_candidate_per_attempt_then_stop(position_checkpoint, tmp_path):
 
 
 def test_missing_inputs_are_named(position_checkpoint):
+    from lerobot_scvla import keys
     from lerobot_scvla.baselines.configuration_experts_pose import ExpertsPoseConfig
     from lerobot_scvla.baselines.modeling_experts_pose import ExpertsPosePolicy
-    from lerobot_scvla.envs import keys
 
     policy = ExpertsPosePolicy(ExpertsPoseConfig(expert_path=str(position_checkpoint), device="cpu"))
     batch = _batch([plane_view([0.0, 0.0, -1.0])[0]], 0, [0])

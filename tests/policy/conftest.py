@@ -84,26 +84,25 @@ def frame_indices(dataset) -> dict[str, list[int]]:
 
 def env_observation(dataset, indices, attempt: int) -> dict:
     """An env-like observation (what lerobot-eval hands the pre-processor): no labels, no action."""
-    from lerobot_scvla import schema
-    from lerobot_scvla.envs import keys
+    from lerobot_scvla import keys
 
     batch = raw_batch(dataset, indices)
     obs = {
         k: batch[k]
         for k in (
-            schema.FRONT,
-            schema.END_STATE,
-            schema.DEPTH,
-            schema.INTRINSICS,
-            schema.EXTRINSICS,
-            schema.ATTEMPT_POSE,
+            keys.FRONT,
+            keys.END_STATE,
+            keys.DEPTH,
+            keys.INTRINSICS,
+            keys.EXTRINSICS,
+            keys.ATTEMPT_POSE,
         )
     }
     n = len(indices)
     if attempt == 0:
-        obs[schema.ATTEMPT_POSE] = torch.zeros(n, 9)
-    obs[keys.ATTEMPT_INDEX] = torch.full((n, 1), float(attempt))
-    obs[keys.ATTEMPT_MAX] = torch.full((n, 1), 4.0)
-    obs[keys.SCENE_INDEX] = torch.arange(n, dtype=torch.float32)[:, None]
+        obs[keys.ATTEMPT_POSE] = torch.zeros(n, 9)
+    obs[keys.OBS_ATTEMPT_INDEX] = torch.full((n, 1), float(attempt))
+    obs[keys.OBS_ATTEMPT_MAX] = torch.full((n, 1), 4.0)
+    obs[keys.OBS_SCENE_INDEX] = torch.arange(n, dtype=torch.float32)[:, None]
     obs["task"] = list(batch["task"])
     return obs

@@ -2,8 +2,8 @@ import numpy as np
 import pytest
 import torch
 
+from lerobot_scvla import keys, pose_text, prompts, schema
 from lerobot_scvla import pose as pose_lib
-from lerobot_scvla import pose_text, prompts, schema
 from lerobot_scvla.policy import processor_steps as steps
 from tests.policy.conftest import env_observation, frame_indices, raw_batch
 
@@ -34,18 +34,18 @@ def test_action_attempt_and_candidates_share_the_action_statistics(small_policy,
     out = pre(dict(raw))
     np.testing.assert_allclose(out["action"].numpy(), _minmax(dataset, raw["action"]), atol=1e-5)
     np.testing.assert_allclose(
-        out[steps.ATTEMPT_POSE_NORMALIZED].numpy(), _minmax(dataset, raw[schema.ATTEMPT_POSE]), atol=1e-5
+        out[steps.ATTEMPT_POSE_NORMALIZED].numpy(), _minmax(dataset, raw[keys.ATTEMPT_POSE]), atol=1e-5
     )
     np.testing.assert_allclose(
         out[steps.CANDIDATES_NORMALIZED].numpy(),
-        _minmax(dataset, raw[schema.CANDIDATES].reshape(len(idx), -1, 9)),
+        _minmax(dataset, raw[keys.CANDIDATES].reshape(len(idx), -1, 9)),
         atol=1e-5,
     )
     # The affine map the policy uses for its own poses (expert candidates) is the normalizer's.
     affine = raw["action"].numpy() * out[steps.POSE_SCALE].numpy() + out[steps.POSE_OFFSET].numpy()
     np.testing.assert_allclose(affine, out["action"].numpy(), atol=1e-5)
     # Geometry and labels are untouched.
-    for key in (schema.INTRINSICS, schema.ATTEMPT_POSE, schema.ATTEMPT_SUCCESS, schema.CANDIDATE_MASK):
+    for key in (keys.INTRINSICS, keys.ATTEMPT_POSE, keys.ATTEMPT_SUCCESS, keys.CANDIDATE_MASK):
         torch.testing.assert_close(out[key], raw[key])
 
 
@@ -90,7 +90,7 @@ def test_inference_observation_gets_prompts_without_answers(small_policy, datase
     for frame in out["scvla.prompts"]:
         assert set(frame) == {prompts.FAST, prompts.DETECT, prompts.CAUSE}
         assert all(v["answer"] is None for v in frame.values())
-    assert out[schema.FRONT].shape[-1] == 64
+    assert out[keys.FRONT].shape[-1] == 64
 
 
 def test_stop_rows_become_the_stop_pose_and_others_are_orthonormal(small_policy):
@@ -104,17 +104,17 @@ def test_stop_rows_become_the_stop_pose_and_others_are_orthonormal(small_policy)
 
 
 def test_resize_step_only_touches_rgb():
-    step = steps.ResizeImagesStep(keys=[schema.FRONT], size=32)
+    step = steps.ResizeImagesStep(keys=[keys.FRONT], size=32)
     from lerobot.lerobot_types import TransitionKey
 
     t = {
         TransitionKey.OBSERVATION: {
-            schema.FRONT: torch.rand(2, 3, 64, 64),
-            schema.DEPTH: torch.rand(2, 1, 64, 64),
+            keys.FRONT: torch.rand(2, 3, 64, 64),
+            keys.DEPTH: torch.rand(2, 1, 64, 64),
         }
     }
     out = step(t)[TransitionKey.OBSERVATION]
-    assert out[schema.FRONT].shape == (2, 3, 32, 32) and out[schema.DEPTH].shape == (2, 1, 64, 64)
+    assert out[keys.FRONT].shape == (2, 3, 32, 32) and out[keys.DEPTH].shape == (2, 1, 64, 64)
 
 
 def test_nearest_candidate_respects_the_mask():

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import pytest
 
-from lerobot_scvla.envs import keys
+from lerobot_scvla import keys
 from lerobot_scvla.scenes import shape_in_split
 
 from .test_partnet import write_cabinet

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from lerobot_scvla import schema
+from lerobot_scvla import keys, schema
 from lerobot_scvla.categories import ALL_CATEGORIES
 from lerobot_scvla.rollout_log import ExpertCall, PolicyAttemptRecord, append_record
 
@@ -137,44 +137,44 @@ def scvla_dataset(tmp_path_factory, render_device) -> ScvlaDataset:
     cand_arr, cand_mask = _pad(cands)
     none_arr, none_mask = _pad(np.zeros((0, 9)))
     common = {
-        schema.FRONT: obs.rgb,
-        schema.DEPTH: obs.depth,
-        schema.INTRINSICS: obs.intrinsics.reshape(-1),
-        schema.EXTRINSICS: obs.extrinsics.reshape(-1),
-        schema.ACTION: good.astype(np.float32),
-        schema.SCENE_INDEX: np.array([1]),
-        schema.SCENE_CATEGORY: np.array([list(ALL_CATEGORIES).index(CATEGORY)]),
-        schema.SCENE_SPLIT: np.array([0]),
-        schema.SCENE_SEED: np.array([0]),
+        keys.FRONT: obs.rgb,
+        keys.DEPTH: obs.depth,
+        keys.INTRINSICS: obs.intrinsics.reshape(-1),
+        keys.EXTRINSICS: obs.extrinsics.reshape(-1),
+        keys.ACTION: good.astype(np.float32),
+        keys.SCENE_INDEX: np.array([1]),
+        keys.SCENE_CATEGORY: np.array([list(ALL_CATEGORIES).index(CATEGORY)]),
+        keys.SCENE_SPLIT: np.array([0]),
+        keys.SCENE_SEED: np.array([0]),
         "task": spec.task,
     }
     failure = {
         **common,
-        schema.END_STATE: res_bad.end_state.rgb,
-        schema.ATTEMPT_POSE: bad.astype(np.float32),
-        schema.ATTEMPT_SUCCESS: np.array([0]),
-        schema.ATTEMPT_CAUSE: np.array([int(failure_cause(spec, bad, False))]),
-        schema.CANDIDATES: cand_arr,
-        schema.CANDIDATE_SCORES: np.array([0.9, 0.7, 0.4, 0, 0, 0, 0, 0], dtype=np.float32),
-        schema.CANDIDATE_MASK: cand_mask,
-        schema.CANDIDATE_SOURCE: np.array([int(schema.CandidateSource.PRIVILEGED_NOISE)]),
-        schema.FAILURE_ID: np.array([0]),
-        schema.CANDIDATE_INDEX: np.array([0]),
-        schema.DISPLACEMENT: np.array([res_bad.displacement], dtype=np.float32),
+        keys.END_STATE: res_bad.end_state.rgb,
+        keys.ATTEMPT_POSE: bad.astype(np.float32),
+        keys.ATTEMPT_SUCCESS: np.array([0]),
+        keys.ATTEMPT_CAUSE: np.array([int(failure_cause(spec, bad, False))]),
+        keys.CANDIDATES: cand_arr,
+        keys.CANDIDATE_SCORES: np.array([0.9, 0.7, 0.4, 0, 0, 0, 0, 0], dtype=np.float32),
+        keys.CANDIDATE_MASK: cand_mask,
+        keys.CANDIDATE_SOURCE: np.array([int(schema.CandidateSource.PRIVILEGED_NOISE)]),
+        keys.FAILURE_ID: np.array([0]),
+        keys.CANDIDATE_INDEX: np.array([0]),
+        keys.DISPLACEMENT: np.array([res_bad.displacement], dtype=np.float32),
     }
     success = {
         **common,
-        schema.END_STATE: res_good.end_state.rgb,
-        schema.ATTEMPT_POSE: good.astype(np.float32),
-        schema.ATTEMPT_SUCCESS: np.array([1]),
-        schema.ATTEMPT_CAUSE: np.array([0]),
-        schema.CANDIDATES: none_arr,
-        schema.CANDIDATE_SCORES: np.zeros(schema.MAX_CANDIDATES, dtype=np.float32),
-        schema.CANDIDATE_MASK: none_mask,
-        schema.CANDIDATE_SOURCE: np.array([0]),
-        schema.FAILURE_ID: np.array([-1]),
-        schema.CANDIDATE_INDEX: np.array([-1]),
-        schema.DISPLACEMENT: np.array([res_good.displacement], dtype=np.float32),
+        keys.END_STATE: res_good.end_state.rgb,
+        keys.ATTEMPT_POSE: good.astype(np.float32),
+        keys.ATTEMPT_SUCCESS: np.array([1]),
+        keys.ATTEMPT_CAUSE: np.array([0]),
+        keys.CANDIDATES: none_arr,
+        keys.CANDIDATE_SCORES: np.zeros(schema.MAX_CANDIDATES, dtype=np.float32),
+        keys.CANDIDATE_MASK: none_mask,
+        keys.CANDIDATE_SOURCE: np.array([0]),
+        keys.FAILURE_ID: np.array([-1]),
+        keys.CANDIDATE_INDEX: np.array([-1]),
+        keys.DISPLACEMENT: np.array([res_good.displacement], dtype=np.float32),
     }
     root = tmp_path_factory.mktemp("scvla_ds") / "ds"
     repo_id = "local/scvla_viz"

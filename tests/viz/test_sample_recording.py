@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lerobot_scvla import schema
+from lerobot_scvla import keys
 from lerobot_scvla.pose import camera_to_world, orthonormalize
 from lerobot_scvla.viz import paths, style
 from lerobot_scvla.viz.geometry import ARROW_LENGTH, depth_to_points
@@ -31,10 +31,10 @@ def failure_rrd(scvla_dataset, tmp_path_factory):
 def test_attempt_and_action_arrows_at_their_contact_points(failure_rrd, scvla_dataset):
     rrd, _, _ = failure_rrd
     frame = scvla_dataset.frames[0]
-    ext = frame[schema.EXTRINSICS].reshape(3, 4)
+    ext = frame[keys.EXTRINSICS].reshape(3, 4)
     for name, key, colours in (
-        ("attempt_0", schema.ATTEMPT_POSE, (style.FAILURE, style.FAST)),
-        ("action", schema.ACTION, (style.SUCCESS, style.ACTION)),
+        ("attempt_0", keys.ATTEMPT_POSE, (style.FAILURE, style.FAST)),
+        ("action", keys.ACTION, (style.SUCCESS, style.ACTION)),
     ):
         want = camera_to_world(orthonormalize(frame[key]), ext)
         root = paths.pose_3d(name)
@@ -51,21 +51,21 @@ def test_images_depth_cloud_candidates_and_affordance(failure_rrd, scvla_dataset
     rrd, path, _ = failure_rrd
     frame = scvla_dataset.frames[0]
     front = np.asarray(rrd[paths.FRONT, "Image:buffer"].at(T, 0)[0], dtype=np.uint8).reshape(SIZE, SIZE, 3)
-    np.testing.assert_array_equal(front, frame[schema.FRONT])  # lossless through the dataset
+    np.testing.assert_array_equal(front, frame[keys.FRONT])  # lossless through the dataset
     end = np.asarray(rrd[paths.END_STATE, "Image:buffer"].at(T, 0)[0], dtype=np.uint8).reshape(SIZE, SIZE, 3)
-    np.testing.assert_array_equal(end, frame[schema.END_STATE])
+    np.testing.assert_array_equal(end, frame[keys.END_STATE])
     k = rrd[paths.FRONT, "Pinhole:image_from_camera"].array(T, 0)[0]
-    np.testing.assert_allclose(k, np.asarray(frame[schema.INTRINSICS]).reshape(3, 3).T.reshape(-1), atol=1e-5)
+    np.testing.assert_allclose(k, np.asarray(frame[keys.INTRINSICS]).reshape(3, 3).T.reshape(-1), atol=1e-5)
     assert rrd.archetypes(f"/{paths.DEPTH}") == {"Pinhole", "DepthImage"}
-    pts, valid = depth_to_points(frame[schema.DEPTH], frame[schema.INTRINSICS])
+    pts, valid = depth_to_points(frame[keys.DEPTH], frame[keys.INTRINSICS])
     cloud = rrd[paths.CLOUD, "Points3D:positions"].array(T, 0)
     assert len(cloud) == int(valid.sum())
-    ext = np.asarray(frame[schema.EXTRINSICS]).reshape(3, 4)
+    ext = np.asarray(frame[keys.EXTRINSICS]).reshape(3, 4)
     cam_pts = cloud @ ext[:, :3].T + ext[:, 3]
     np.testing.assert_allclose(cam_pts, pts[valid], atol=1e-4)  # the cloud is the depth under the pinhole
     cand = f"{paths.CANDIDATES}/privileged_noise"
-    cands = frame[schema.CANDIDATES].reshape(-1, 9)[:3]
-    want = camera_to_world(orthonormalize(cands), frame[schema.EXTRINSICS].reshape(3, 4))[:, 0:3]
+    cands = frame[keys.CANDIDATES].reshape(-1, 9)[:3]
+    want = camera_to_world(orthonormalize(cands), frame[keys.EXTRINSICS].reshape(3, 4))[:, 0:3]
     np.testing.assert_allclose(rrd[cand, "Arrows3D:origins"].array(T, 0), want, atol=1e-4)
     assert rrd[cand, "Arrows3D:labels"].at(T, 0) == [
         "privileged_noise #0: 0.90",
@@ -95,10 +95,10 @@ def test_wrong_seed_leaves_the_affordance_unknown(scvla_dataset):
     from lerobot_scvla.viz.log_sample import sample_view
 
     frame = dict(scvla_dataset.frames[0])
-    wrong = {**frame, schema.SCENE_SEED: np.array([7])}  # the frame's own scene.seed wins over the argument
+    wrong = {**frame, keys.SCENE_SEED: np.array([7])}  # the frame's own scene.seed wins over the argument
     view = sample_view(wrong, seed=0)
     assert view.affordance is None and any("does not regenerate" in n for n in view.notes)
-    legacy = {k: v for k, v in frame.items() if k != schema.SCENE_SEED}  # datasets before scene.seed
+    legacy = {k: v for k, v in frame.items() if k != keys.SCENE_SEED}  # datasets before scene.seed
     assert sample_view(legacy, seed=7).affordance is None
     assert sample_view(legacy, seed=0).affordance is not None
     heat = np.linspace(0, 1, SIZE * SIZE).reshape(SIZE, SIZE)
