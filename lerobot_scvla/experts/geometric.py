@@ -63,10 +63,10 @@ class RepeatExpert(Expert):
 def point_map(depth: NDArray[np.floating], intrinsics: NDArray[np.floating]) -> NDArray[np.float64]:
     """Back-projects a depth map (distance along the camera z axis) to ``(H, W, 3)`` camera-frame points.
 
-    The depth expert's point map: :func:`lerobot_scvla.camera.back_project`.
+    The depth expert's point map: :func:`lerobot_scvla.camera.back_project`, pixel ``(u, v)`` at its centre
+    ``(u + 0.5, v + 0.5)`` like every other back-projection (it used to be half a pixel off).
     """
-    # half-pixel offset kept for now: fixed in a separate commit
-    return back_project(depth, intrinsics, pixel_center=0.0)
+    return back_project(depth, intrinsics)
 
 
 class DepthSurfaceExpert(Expert):
