@@ -192,7 +192,7 @@ class BuildDatasetConfig(SceneFlags):
         ``unseen`` / ``all``) keeps the categories it can build (with a warning naming the rest); an
         explicitly named category that cannot be built is an error.
         """
-        from lerobot_scvla.sim.partnet import categories_with_assets
+        from lerobot_scvla.sim.sources import categories_with_assets
 
         available = categories_with_assets(self.assets)
         what = "procedural generator" if self.assets == PROCEDURAL else f"object in {self.assets}"

@@ -45,7 +45,7 @@ def available_categories(cfg: SapienArticulatedEnvConfig) -> list[str]:
     """
     from lerobot_scvla.categories import CATEGORY_GROUPS
     from lerobot_scvla.scenes import PROCEDURAL
-    from lerobot_scvla.sim.partnet import categories_with_assets
+    from lerobot_scvla.sim.sources import categories_with_assets
 
     available = categories_with_assets(cfg.assets)
     procedural = cfg.assets == PROCEDURAL

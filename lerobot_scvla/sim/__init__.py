@@ -2,6 +2,10 @@
 
 * :mod:`lerobot_scvla.sim.objects`: parametric generators of all 30 categories (one module each).
 * :mod:`lerobot_scvla.sim.partnet`: PartNet-Mobility objects from a local folder, as the same descriptions.
+* :mod:`lerobot_scvla.sim.sources`: the object source a scene's ``assets`` flag names (procedural or a
+  PartNet-Mobility folder), an :class:`~lerobot_scvla.sim.objects.source.ObjectSource`.
+* :mod:`lerobot_scvla.sim.suction`: the suction gripper's parameters.
+* :mod:`lerobot_scvla.sim.rotations`: rotation and frame helpers (Rodrigues, URDF rpy, quaternions).
 * :mod:`lerobot_scvla.sim.spec`: a scene as pure data, drawn from a :class:`~lerobot_scvla.scenes.SceneKey`.
 * :mod:`lerobot_scvla.sim.labels`: position / rotation error, failure cause, privileged helpers (no SAPIEN).
 * :mod:`lerobot_scvla.sim.oracle`: scripted poses from the ground truth.
@@ -13,14 +17,8 @@ from __future__ import annotations
 from typing import TYPE_CHECKING, Any
 
 from lerobot_scvla.sim.objects import PROCEDURAL_CATEGORIES, make_object, shape_ids
-from lerobot_scvla.sim.spec import (
-    DEFAULT_SUCTION,
-    CameraSpec,
-    Lighting,
-    SceneSpec,
-    SuctionConfig,
-    make_scene_spec,
-)
+from lerobot_scvla.sim.spec import CameraSpec, Lighting, SceneSpec, make_scene_spec
+from lerobot_scvla.sim.suction import DEFAULT_SUCTION, SuctionConfig
 
 if TYPE_CHECKING:
     from lerobot_scvla.sim.world import AttemptResult, Observation, SapienWorld, get_world

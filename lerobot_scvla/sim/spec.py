@@ -21,8 +21,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lerobot_scvla.scenes import PROCEDURAL, SceneKey
-from lerobot_scvla.sim.objects import OBJECT_RADIUS, ObjectDescription, Part, get_generator
+from lerobot_scvla.sim.objects import OBJECT_RADIUS, ObjectDescription, Part
 from lerobot_scvla.sim.objects.base import Colour, Vec3
+from lerobot_scvla.sim.sources import object_source
+from lerobot_scvla.sim.suction import DEFAULT_SUCTION, SuctionConfig
 
 FOVY_DEG = 35.0
 """The camera's vertical field of view."""
@@ -33,40 +35,6 @@ AZIMUTH_DEG = (-45.0, 45.0)
 ELEVATION_DEG = (30.0, 60.0)
 START_FRACTION = (0.0, 0.5)
 """The target joint starts at ``fraction * limit``, fraction uniform in this range (closed .. half-open)."""
-
-
-@dataclass(frozen=True)
-class SuctionConfig:
-    """The floating suction gripper's approach and pull, shared by the world (physics) and the labels.
-
-    Attributes:
-        approach_backoff: the gripper starts this far behind the contact point, along ``-up``.
-        approach_overshoot: it moves at most this far past the contact point looking for a first contact.
-        seal_angle_deg: the cup seals only if its z-axis is within this angle of the touched face's inward
-            normal; otherwise nothing is attached.
-        pull_speed: the gripper's commanded speed backwards along its z-axis (units/s).
-        pull_time: how long it pulls (s).
-        force_limit: the most force the gripper's controller applies (a compliant, force-limited arm).
-        timestep: the physics step (s).
-        damping_per_lever: a revolute joint's damping is this times its part's ``min_lever``, so a pull closer
-            than about ``min_lever / 1.7`` to the hinge turns the part by less than 0.1 rad.
-        prismatic_damping: a prismatic joint's damping.
-        success_threshold: the target joint must open by more than this (m or rad).
-    """
-
-    approach_backoff: float = 0.3
-    approach_overshoot: float = 0.1
-    seal_angle_deg: float = 30.0
-    pull_speed: float = 1.0
-    pull_time: float = 0.5
-    force_limit: float = 30.0
-    timestep: float = 1.0 / 250.0
-    damping_per_lever: float = 600.0
-    prismatic_damping: float = 5.0
-    success_threshold: float = 0.1
-
-
-DEFAULT_SUCTION = SuctionConfig()
 
 
 @dataclass(frozen=True, eq=False)
@@ -232,21 +200,15 @@ def make_scene_spec(
         image_size: square size, or ``(width, height)``.
         suction: the gripper's parameters (default :data:`DEFAULT_SUCTION`).
         assets: ``procedural`` (the category's generator) or a folder of PartNet-Mobility objects
-            (:mod:`lerobot_scvla.sim.partnet`: shape ``i`` is the category's ``i``-th object there).
+            (:mod:`lerobot_scvla.sim.partnet`: shape ``i`` is the category's ``i``-th object there); the
+            objects come through :func:`lerobot_scvla.sim.sources.object_source`.
     """
     width, height = (image_size, image_size) if isinstance(image_size, int) else image_size
     orng = key.object_rng()
-    if assets == PROCEDURAL:
-        gen = get_generator(key.category)
-        ids = gen.shape_ids(key.shape_split)
-        shape_id = int(ids[int(orng.integers(len(ids)))])
-        obj = gen.make(shape_id)
-    else:
-        from lerobot_scvla.sim.partnet import make_partnet_object, partnet_shape_ids
-
-        ids = partnet_shape_ids(assets, key.category, key.shape_split)
-        shape_id = int(ids[int(orng.integers(len(ids)))])
-        obj = make_partnet_object(assets, key.category, shape_id)
+    source = object_source(assets)
+    ids = source.shape_ids(key.category, key.shape_split)
+    shape_id = int(ids[int(orng.integers(len(ids)))])
+    obj = source.make(key.category, shape_id)
     target = int(orng.integers(len(obj.parts)))
     frac = float(orng.uniform(*START_FRACTION))
     qpos = tuple(frac * p.joint.limit if i == target else 0.0 for i, p in enumerate(obj.parts))

@@ -28,7 +28,9 @@ from lerobot_scvla.scenes import PROCEDURAL, SceneKey
 from lerobot_scvla.sim.geometry import BASE_LINK, NO_LINK
 from lerobot_scvla.sim.objects import Box, Cylinder, Primitive
 from lerobot_scvla.sim.objects.mesh import Mesh, unit_cylinder_obj
-from lerobot_scvla.sim.spec import FAR, FOVY_DEG, NEAR, SceneSpec, SuctionConfig, make_scene_spec
+from lerobot_scvla.sim.rotations import frame_with_x, quat_from_matrix
+from lerobot_scvla.sim.spec import FAR, FOVY_DEG, NEAR, SceneSpec, make_scene_spec
+from lerobot_scvla.sim.suction import SuctionConfig
 
 GRIPPER_LINK = -3
 """Segmentation value of the gripper's pixels."""
@@ -90,37 +92,7 @@ class AttemptResult:
     end_state: Observation | None = field(default=None, repr=False)
 
 
-def _quat_from_matrix(rot: NDArray[np.float64]) -> NDArray[np.float64]:
-    """``(w, x, y, z)`` of a rotation matrix."""
-    m = rot
-    tr = m[0, 0] + m[1, 1] + m[2, 2]
-    if tr > 0:
-        s = 2.0 * np.sqrt(tr + 1.0)
-        q = [0.25 * s, (m[2, 1] - m[1, 2]) / s, (m[0, 2] - m[2, 0]) / s, (m[1, 0] - m[0, 1]) / s]
-    elif m[0, 0] > m[1, 1] and m[0, 0] > m[2, 2]:
-        s = 2.0 * np.sqrt(1.0 + m[0, 0] - m[1, 1] - m[2, 2])
-        q = [(m[2, 1] - m[1, 2]) / s, 0.25 * s, (m[0, 1] + m[1, 0]) / s, (m[0, 2] + m[2, 0]) / s]
-    elif m[1, 1] > m[2, 2]:
-        s = 2.0 * np.sqrt(1.0 + m[1, 1] - m[0, 0] - m[2, 2])
-        q = [(m[0, 2] - m[2, 0]) / s, (m[0, 1] + m[1, 0]) / s, 0.25 * s, (m[1, 2] + m[2, 1]) / s]
-    else:
-        s = 2.0 * np.sqrt(1.0 + m[2, 2] - m[0, 0] - m[1, 1])
-        q = [(m[1, 0] - m[0, 1]) / s, (m[0, 2] + m[2, 0]) / s, (m[1, 2] + m[2, 1]) / s, 0.25 * s]
-    q = np.asarray(q)
-    return q / np.linalg.norm(q)
-
-
-def _frame_with_x(axis: ArrayLike) -> NDArray[np.float64]:
-    """A rotation matrix whose first column is the unit ``axis``."""
-    x = np.asarray(axis, dtype=np.float64)
-    x = x / np.linalg.norm(x)
-    helper = np.array([0.0, 0.0, 1.0]) if abs(x[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
-    y = np.cross(helper, x)
-    y /= np.linalg.norm(y)
-    return np.stack([x, y, np.cross(x, y)], axis=1)
-
-
-_X_TO_AXIS = {0: np.eye(3), 1: _frame_with_x([0.0, 1.0, 0.0]), 2: _frame_with_x([0.0, 0.0, 1.0])}
+_X_TO_AXIS = {0: np.eye(3), 1: frame_with_x([0.0, 1.0, 0.0]), 2: frame_with_x([0.0, 0.0, 1.0])}
 
 
 class SapienWorld:
@@ -188,7 +160,7 @@ class SapienWorld:
             dark, grey = [0.15, 0.15, 0.17], [0.55, 0.55, 0.6]
             # Cup at the contact (the gripper's z points into the surface), a stem and a palm behind it.
             b.add_cylinder_visual(
-                sapien.Pose([0, 0, -0.012], _quat_from_matrix(_X_TO_AXIS[2])), 0.045, 0.012, dark
+                sapien.Pose([0, 0, -0.012], quat_from_matrix(_X_TO_AXIS[2])), 0.045, 0.012, dark
             )
             b.add_box_visual(sapien.Pose([0, 0, -0.15]), [0.018, 0.018, 0.13], grey)
             b.add_box_visual(sapien.Pose([0, 0, -0.3]), [0.09, 0.03, 0.03], grey)
@@ -221,7 +193,7 @@ class SapienWorld:
             if self.render_enabled:
                 builder.add_box_visual(pose, prim.half_size, list(prim.colour))
         elif isinstance(prim, Cylinder):
-            pose = sapien.Pose(prim.center, _quat_from_matrix(_X_TO_AXIS[prim.axis]))
+            pose = sapien.Pose(prim.center, quat_from_matrix(_X_TO_AXIS[prim.axis]))
             # SAPIEN's own cylinder collision is a 32-gon prism, 0.48 % of the radius inside the labels' exact
             # cylinder; a 90-segment hull keeps PhysX within 0.06 % of it.
             r, hl = prim.radius, prim.half_length
@@ -234,7 +206,7 @@ class SapienWorld:
                 if prim.visual_file is not None:
                     t = prim.visual_transform
                     scale = float(np.cbrt(np.linalg.det(t[:3, :3])))
-                    vpose = sapien.Pose(t[:3, 3], _quat_from_matrix(t[:3, :3] / scale))
+                    vpose = sapien.Pose(t[:3, 3], quat_from_matrix(t[:3, :3] / scale))
                     builder.add_visual_from_file(prim.visual_file, vpose, (scale, scale, scale))
                 else:
                     hull = prim.collision_file()
@@ -265,7 +237,7 @@ class SapienWorld:
             self.scene.remove_articulation(self._articulation)
             self._articulation = None
         ab = self.scene.create_articulation_builder()
-        ab.set_initial_pose(sapien.Pose(q=_quat_from_matrix(spec.object_rotation)))
+        ab.set_initial_pose(sapien.Pose(q=quat_from_matrix(spec.object_rotation)))
         root = ab.create_link_builder()
         root.set_name("base")
         root.collision_groups = list(self._groups)
@@ -280,7 +252,7 @@ class SapienWorld:
             for prim in part.shapes:
                 self._add_primitive(lb, prim)
             j = part.joint
-            frame = sapien.Pose(j.origin, _quat_from_matrix(_frame_with_x(j.axis)))
+            frame = sapien.Pose(j.origin, quat_from_matrix(frame_with_x(j.axis)))
             damping = s.damping_per_lever * part.min_lever if j.kind == "revolute" else s.prismatic_damping
             lb.set_joint_properties(j.kind, [[0.0, j.limit]], frame, frame, friction=0.0, damping=damping)
         art = ab.build(fix_root_link=True)
@@ -311,12 +283,12 @@ class SapienWorld:
         cam = spec.camera
         rot = cam.rotation  # rows: right, down, forward
         sapien_axes = np.stack([rot[2], -rot[0], -rot[1]], axis=1)  # x forward, y left, z up
-        self.camera.set_local_pose(sapien.Pose(cam.position, _quat_from_matrix(sapien_axes)))
+        self.camera.set_local_pose(sapien.Pose(cam.position, quat_from_matrix(sapien_axes)))
         light = spec.lighting
         self.scene.set_ambient_light(list(light.ambient))
         for k, entity in enumerate(self._lights):
             if k < len(light.directions):
-                entity.set_local_pose(sapien.Pose(q=_quat_from_matrix(_frame_with_x(light.directions[k]))))
+                entity.set_local_pose(sapien.Pose(q=quat_from_matrix(frame_with_x(light.directions[k]))))
                 entity.set_color(list(light.colours[k]))
             else:
                 entity.set_color([0.0, 0.0, 0.0])
@@ -429,10 +401,10 @@ class SapienWorld:
         if hit is None or not sealed:
             # Nothing to pull: the gripper ends where the approach stopped.
             stop = contact if hit is not None else p + s.approach_overshoot * up
-            self.gripper.set_pose(sapien.Pose(stop, _quat_from_matrix(rot)))
+            self.gripper.set_pose(sapien.Pose(stop, quat_from_matrix(rot)))
         else:
             link = self._links[touched + 1]
-            gp = sapien.Pose(contact, _quat_from_matrix(rot))
+            gp = sapien.Pose(contact, quat_from_matrix(rot))
             self.gripper.set_pose(gp)
             self._gripper_body.set_linear_velocity([0.0, 0.0, 0.0])
             self._gripper_body.set_angular_velocity([0.0, 0.0, 0.0])

@@ -13,7 +13,7 @@ import numpy as np
 import rerun as rr
 from numpy.typing import NDArray
 
-from lerobot_scvla.sim.spec import DEFAULT_SUCTION
+from lerobot_scvla.sim.suction import DEFAULT_SUCTION
 from lerobot_scvla.viz import paths, style
 from lerobot_scvla.viz.geometry import (
     cam_points_to_world,

@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from lerobot_scvla.sim.spec import DEFAULT_SUCTION
+from lerobot_scvla.sim.suction import DEFAULT_SUCTION
 from lerobot_scvla.viz import style
 from lerobot_scvla.viz.geometry import (
     cam_points_to_world,

@@ -1,7 +1,9 @@
 """Parametric generators of articulated objects, one module per PartNet category.
 
 ``GENERATORS`` maps a category name to its generator; :func:`make_object` returns shape ``shape_id`` of a
-category, normalized; :func:`shape_ids` lists a split's shape ids.
+category, normalized; :func:`shape_ids` lists a split's shape ids. :data:`PROCEDURAL_SOURCE` is the
+generators as an :class:`~lerobot_scvla.sim.objects.source.ObjectSource`, the interface the scene spec draws
+objects through.
 """
 
 from __future__ import annotations
@@ -38,6 +40,7 @@ from lerobot_scvla.sim.objects.refrigerator import RefrigeratorGenerator
 from lerobot_scvla.sim.objects.remote import RemoteGenerator
 from lerobot_scvla.sim.objects.safe import SafeGenerator
 from lerobot_scvla.sim.objects.scissors import ScissorsGenerator
+from lerobot_scvla.sim.objects.source import ObjectSource, ProceduralSource
 from lerobot_scvla.sim.objects.stapler import StaplerGenerator
 from lerobot_scvla.sim.objects.storage_furniture import StorageFurnitureGenerator
 from lerobot_scvla.sim.objects.suitcase import SuitcaseGenerator
@@ -91,6 +94,9 @@ GENERATORS: dict[str, ObjectGenerator] = {
 
 PROCEDURAL_CATEGORIES: tuple[str, ...] = tuple(GENERATORS)
 
+PROCEDURAL_SOURCE = ProceduralSource(GENERATORS)
+"""The generators as an :class:`~lerobot_scvla.sim.objects.source.ObjectSource` (``assets=procedural``)."""
+
 
 def get_generator(category: str) -> ObjectGenerator:
     """The generator of ``category``.
@@ -98,12 +104,7 @@ def get_generator(category: str) -> ObjectGenerator:
     Raises:
         ValueError: naming the categories that have one.
     """
-    try:
-        return GENERATORS[category]
-    except KeyError:
-        raise ValueError(
-            f"No procedural generator for {category!r} yet; available: {', '.join(PROCEDURAL_CATEGORIES)}."
-        ) from None
+    return PROCEDURAL_SOURCE.generator(category)
 
 
 def make_object(category: str, shape_id: int) -> ObjectDescription:
@@ -121,13 +122,16 @@ __all__ = [
     "MIN_JOINT_RANGE",
     "OBJECT_RADIUS",
     "PROCEDURAL_CATEGORIES",
+    "PROCEDURAL_SOURCE",
     "Box",
     "Cylinder",
     "Joint",
     "ObjectDescription",
     "ObjectGenerator",
+    "ObjectSource",
     "Part",
     "Primitive",
+    "ProceduralSource",
     "Rect",
     "get_generator",
     "make_object",

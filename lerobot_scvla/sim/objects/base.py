@@ -23,6 +23,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lerobot_scvla.scenes import shape_in_split
+from lerobot_scvla.sim.rotations import axis_angle_matrix
 
 Vec3 = tuple[float, float, float]
 Colour = tuple[float, float, float]
@@ -34,7 +35,8 @@ MIN_JOINT_RANGE = 0.25
 """Every movable part opens by at least this much (m or rad), so the 0.1 success threshold can be met."""
 
 
-def _vec(v: Sequence[float]) -> Vec3:
+def vec3(v: Sequence[float]) -> Vec3:
+    """The first three entries of ``v`` as a tuple of Python floats."""
     return (float(v[0]), float(v[1]), float(v[2]))
 
 
@@ -56,8 +58,8 @@ class Box:
         """This box with coordinates ``(x + offset) * s``."""
         return replace(
             self,
-            center=_vec((np.asarray(self.center) + offset) * s),
-            half_size=_vec(np.asarray(self.half_size) * s),
+            center=vec3((np.asarray(self.center) + offset) * s),
+            half_size=vec3(np.asarray(self.half_size) * s),
         )
 
     def aabb(self) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -88,7 +90,7 @@ class Cylinder:
         """This cylinder with coordinates ``(x + offset) * s``."""
         return replace(
             self,
-            center=_vec((np.asarray(self.center) + offset) * s),
+            center=vec3((np.asarray(self.center) + offset) * s),
             radius=self.radius * s,
             half_length=self.half_length * s,
         )
@@ -136,7 +138,7 @@ class Rect:
         """This rectangle with coordinates ``(x + offset) * s``."""
         return replace(
             self,
-            center=_vec((np.asarray(self.center) + offset) * s),
+            center=vec3((np.asarray(self.center) + offset) * s),
             half_u=self.half_u * s,
             half_v=self.half_v * s,
         )
@@ -247,20 +249,13 @@ class ObjectDescription:
             parts.append(
                 replace(
                     p,
-                    joint=replace(j, origin=_vec((np.asarray(j.origin) + offset) * s), limit=float(limit)),
+                    joint=replace(j, origin=vec3((np.asarray(j.origin) + offset) * s), limit=float(limit)),
                     shapes=tuple(x.scaled(s, offset) for x in p.shapes),
                     region=tuple(r.scaled(s, offset) for r in p.region),
                     min_lever=p.min_lever * s,
                 )
             )
         return replace(self, base=tuple(x.scaled(s, offset) for x in self.base), parts=tuple(parts))
-
-
-def axis_angle_matrix(axis: NDArray[np.float64], angle: float) -> NDArray[np.float64]:
-    """The rotation by ``angle`` radians about unit ``axis`` (Rodrigues)."""
-    x, y, z = axis / np.linalg.norm(axis)
-    k = np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-    return np.eye(3) + np.sin(angle) * k + (1.0 - np.cos(angle)) * (k @ k)
 
 
 # ------------------------------------------------------------------------------------------ building helpers
@@ -274,7 +269,7 @@ def box_face_rect(box: Box, normal: Sequence[float]) -> Rect:
     iu, iv = [i for i in range(3) if i != k]
     axis_u = np.zeros(3)
     axis_u[iu] = 1.0
-    return Rect(center=_vec(c), normal=_vec(n), axis_u=_vec(axis_u), half_u=float(h[iu]), half_v=float(h[iv]))
+    return Rect(center=vec3(c), normal=vec3(n), axis_u=vec3(axis_u), half_u=float(h[iu]), half_v=float(h[iv]))
 
 
 def cut_hinge_strip(rect: Rect, joint: Joint, min_lever: float) -> Rect | None:
@@ -318,13 +313,13 @@ def cut_hinge_strip(rect: Rect, joint: Joint, min_lever: float) -> Rect | None:
     new_c = c + mid * across
     half = (hi - lo) / 2.0
     if across is v:
-        return replace(rect, center=_vec(new_c), half_v=float(half))
-    return replace(rect, center=_vec(new_c), half_u=float(half))
+        return replace(rect, center=vec3(new_c), half_v=float(half))
+    return replace(rect, center=vec3(new_c), half_u=float(half))
 
 
 def opening_axis(free_edge_dir: Sequence[float], normal: Sequence[float]) -> Vec3:
     """The revolute axis direction whose positive rotation swings the free edge out along ``normal``."""
-    return _vec(np.cross(np.asarray(free_edge_dir, float), np.asarray(normal, float)))
+    return vec3(np.cross(np.asarray(free_edge_dir, float), np.asarray(normal, float)))
 
 
 def revolute_part(
@@ -343,9 +338,9 @@ def revolute_part(
     The hinge axis is chosen so that ``+q`` opens (the free edge moves along ``normal``); the hinge strip of
     width ``min_lever`` is cut from every pull face.
     """
-    joint = Joint("revolute", opening_axis(free_edge_dir, normal), _vec(hinge_origin), float(limit))
+    joint = Joint("revolute", opening_axis(free_edge_dir, normal), vec3(hinge_origin), float(limit))
     region = tuple(r for r in (cut_hinge_strip(f, joint, min_lever) for f in pull_faces) if r is not None)
-    return Part(name, noun, joint, tuple(shapes), region, _vec(normal), float(min_lever))
+    return Part(name, noun, joint, tuple(shapes), region, vec3(normal), float(min_lever))
 
 
 def prismatic_part(
@@ -357,13 +352,13 @@ def prismatic_part(
     limit: float,
 ) -> Part:
     """A part sliding out along ``normal`` by up to ``limit``."""
-    joint = Joint("prismatic", _vec(normal), (0.0, 0.0, 0.0), float(limit))
-    return Part(name, noun, joint, tuple(shapes), tuple(pull_faces), _vec(normal), 0.0)
+    joint = Joint("prismatic", vec3(normal), (0.0, 0.0, 0.0), float(limit))
+    return Part(name, noun, joint, tuple(shapes), tuple(pull_faces), vec3(normal), 0.0)
 
 
 def random_colour(rng: np.random.Generator, lo: float = 0.15, hi: float = 0.9) -> Colour:
     """A random RGB colour with components in ``[lo, hi]``."""
-    return _vec(rng.uniform(lo, hi, size=3))
+    return vec3(rng.uniform(lo, hi, size=3))
 
 
 def wood_or_paint(rng: np.random.Generator) -> Colour:
@@ -371,10 +366,10 @@ def wood_or_paint(rng: np.random.Generator) -> Colour:
     kind = rng.integers(3)
     if kind == 0:
         base = np.array([0.55, 0.38, 0.22]) * rng.uniform(0.7, 1.3)
-        return _vec(np.clip(base + rng.normal(0, 0.04, 3), 0.05, 0.95))
+        return vec3(np.clip(base + rng.normal(0, 0.04, 3), 0.05, 0.95))
     if kind == 1:
         g = rng.uniform(0.55, 0.92)
-        return _vec(np.clip(g + rng.normal(0, 0.02, 3), 0.05, 0.95))
+        return vec3(np.clip(g + rng.normal(0, 0.02, 3), 0.05, 0.95))
     return random_colour(rng)
 
 
@@ -382,11 +377,12 @@ def handle_colour(rng: np.random.Generator) -> Colour:
     """A handle colour: metal grey, black or brass."""
     options = [(0.75, 0.75, 0.78), (0.1, 0.1, 0.1), (0.7, 0.55, 0.25), (0.45, 0.45, 0.48)]
     c = np.asarray(options[rng.integers(len(options))]) + rng.normal(0, 0.03, 3)
-    return _vec(np.clip(c, 0.02, 0.98))
+    return vec3(np.clip(c, 0.02, 0.98))
 
 
 # ------------------------------------------------------------------------------------------------ generators
-def _stable_int(*parts: object) -> int:
+def stable_int(*parts: object) -> int:
+    """A 64-bit hash of the parts' ``str`` s joined by ``|`` (SHA-256: the same in every process)."""
     return int.from_bytes(hashlib.sha256("|".join(map(str, parts)).encode()).digest()[:8], "little")
 
 
@@ -407,7 +403,7 @@ class ObjectGenerator(ABC):
 
     def shape_rng(self, shape_id: int) -> np.random.Generator:
         """The rng that defines shape ``shape_id`` (independent of split, seed and scene)."""
-        return np.random.default_rng(_stable_int("shape", self.category, shape_id))
+        return np.random.default_rng(stable_int("shape", self.category, shape_id))
 
     def make(self, shape_id: int) -> ObjectDescription:
         """Shape ``shape_id``, normalized to :data:`OBJECT_RADIUS` at the origin."""

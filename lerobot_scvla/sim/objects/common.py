@@ -25,8 +25,8 @@ from lerobot_scvla.sim.objects.base import (
     Part,
     Primitive,
     Rect,
-    _vec,
     box_face_rect,
+    vec3,
 )
 
 MIN_TRAVEL = 0.32
@@ -53,7 +53,7 @@ def sub_rect(rect: Rect, u_range: tuple[float, float], v_range: tuple[float, flo
     if u1 - u0 <= 1e-9 or v1 - v0 <= 1e-9:
         raise ValueError("sub_rect: empty range.")
     c = np.asarray(rect.center) + (u0 + u1) / 2.0 * np.asarray(rect.axis_u) + (v0 + v1) / 2.0 * rect.axis_v
-    return replace(rect, center=_vec(c), half_u=(u1 - u0) / 2.0, half_v=(v1 - v0) / 2.0)
+    return replace(rect, center=vec3(c), half_u=(u1 - u0) / 2.0, half_v=(v1 - v0) / 2.0)
 
 
 def face_part(box: Box, normal: Sequence[float], axis: int, lo: float, hi: float) -> Rect:
@@ -81,7 +81,7 @@ def disk_rects(
     ``axis_u`` should be parallel to a hinge if there is one, so the hinge strip can be cut from each.
     """
     return [
-        Rect(_vec(center), _vec(normal), _vec(axis_u), radius * np.cos(a), radius * np.sin(a))
+        Rect(vec3(center), vec3(normal), vec3(axis_u), radius * np.cos(a), radius * np.sin(a))
         for a in np.radians([15.0, 32.0, 45.0, 58.0, 75.0])
     ]
 
@@ -98,20 +98,20 @@ def knob_top_rect(cyl: Cylinder, sign: float, axis_u: Sequence[float]) -> Rect:
     c = np.asarray(cyl.center, dtype=np.float64).copy()
     c[cyl.axis] += np.sign(sign) * cyl.half_length
     side = cyl.radius / np.sqrt(2.0)
-    return Rect(_vec(c), axis_vec(cyl.axis, sign), _vec(axis_u), side, side)
+    return Rect(vec3(c), axis_vec(cyl.axis, sign), vec3(axis_u), side, side)
 
 
 def box_between(lo: Sequence[float], hi: Sequence[float], colour: Colour) -> Box:
     """An axis-aligned box spanning ``lo .. hi`` (corners in any order)."""
     a, b = np.minimum(lo, hi), np.maximum(lo, hi)
-    return Box(_vec((a + b) / 2.0), _vec((b - a) / 2.0), colour)
+    return Box(vec3((a + b) / 2.0), vec3((b - a) / 2.0), colour)
 
 
 def metal(rng: np.random.Generator) -> Colour:
     """A metal tone: chrome, steel, brass, black or gunmetal."""
     options = [(0.8, 0.8, 0.82), (0.6, 0.62, 0.65), (0.72, 0.58, 0.3), (0.12, 0.12, 0.13), (0.35, 0.36, 0.4)]
     c = np.asarray(options[int(rng.integers(len(options)))]) + rng.normal(0, 0.025, 3)
-    return _vec(np.clip(c, 0.02, 0.98))
+    return vec3(np.clip(c, 0.02, 0.98))
 
 
 def plastic(rng: np.random.Generator) -> Colour:
@@ -119,16 +119,16 @@ def plastic(rng: np.random.Generator) -> Colour:
     kind = int(rng.integers(4))
     if kind == 0:
         g = float(rng.uniform(0.82, 0.95))
-        return _vec(np.clip(g + rng.normal(0, 0.015, 3), 0.0, 1.0))
+        return vec3(np.clip(g + rng.normal(0, 0.015, 3), 0.0, 1.0))
     if kind == 1:
         g = float(rng.uniform(0.06, 0.2))
-        return _vec(np.clip(g + rng.normal(0, 0.01, 3), 0.0, 1.0))
+        return vec3(np.clip(g + rng.normal(0, 0.01, 3), 0.0, 1.0))
     if kind == 2:
         g = float(rng.uniform(0.35, 0.65))
-        return _vec(np.clip(g + rng.normal(0, 0.02, 3), 0.0, 1.0))
+        return vec3(np.clip(g + rng.normal(0, 0.02, 3), 0.0, 1.0))
     hue = rng.uniform(0.1, 0.9, size=3)
     hue[int(rng.integers(3))] = rng.uniform(0.05, 0.25)
-    return _vec(hue)
+    return vec3(hue)
 
 
 def bright(rng: np.random.Generator) -> Colour:
@@ -136,12 +136,12 @@ def bright(rng: np.random.Generator) -> Colour:
     hue = rng.uniform(0.0, 1.0)
     k = np.array([0.0, 1.0 / 3.0, 2.0 / 3.0])
     rgb = np.clip(np.abs((hue + k) % 1.0 * 6.0 - 3.0) - 1.0, 0.0, 1.0)  # HSV hue -> RGB, full saturation
-    return _vec(0.12 + 0.8 * rgb * rng.uniform(0.8, 1.0))
+    return vec3(0.12 + 0.8 * rgb * rng.uniform(0.8, 1.0))
 
 
 def shade(colour: Colour, factor: float) -> Colour:
     """``colour`` darkened (``factor < 1``) or lightened."""
-    return _vec(np.clip(np.asarray(colour) * factor, 0.0, 1.0))
+    return vec3(np.clip(np.asarray(colour) * factor, 0.0, 1.0))
 
 
 def with_verb(part: Part, verb: str, noun: str | None = None) -> Part:

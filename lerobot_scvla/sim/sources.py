@@ -1,0 +1,34 @@
+"""The object source a scene's ``assets`` flag names: ``procedural`` or a folder of PartNet-Mobility objects.
+
+The scene spec, the env and the builders go through :func:`object_source` (an
+:class:`~lerobot_scvla.sim.objects.source.ObjectSource`), never through a source's internals.
+"""
+
+from __future__ import annotations
+
+from lerobot_scvla.scenes import PROCEDURAL
+from lerobot_scvla.sim.objects import PROCEDURAL_SOURCE
+from lerobot_scvla.sim.objects.source import ObjectSource
+
+
+def object_source(assets: str) -> ObjectSource:
+    """The source of ``assets``: the procedural generators, or the PartNet-Mobility folder ``assets``.
+
+    The PartNet-Mobility loader is imported on first use.
+    """
+    if assets == PROCEDURAL:
+        return PROCEDURAL_SOURCE
+    from lerobot_scvla.sim.partnet.source import PartNetSource
+
+    return PartNetSource(assets)
+
+
+def categories_with_assets(assets: str) -> list[str]:
+    """The categories scenes can be built for: all procedural ones, or those a PartNet-Mobility folder has.
+
+    ``assets`` is a scene flag's value (``procedural`` or a folder); the env and the builders both use this.
+    """
+    return object_source(assets).categories()
+
+
+__all__ = ["ObjectSource", "categories_with_assets", "object_source"]
