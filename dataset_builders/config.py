@@ -15,6 +15,7 @@ from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
+from lerobot_scvla.camera import DEFAULT_IMAGE_SIZE
 from lerobot_scvla.scenes import PROCEDURAL, SceneFlags
 from lerobot_scvla.schema import MAX_CANDIDATES
 
@@ -146,7 +147,7 @@ class BuildDatasetConfig(SceneFlags):
     num_success: int = 12000
     num_failure: int = 15000
     corrections_per_failure: int = 4
-    image_size: int = 128
+    image_size: int = DEFAULT_IMAGE_SIZE
     num_workers: int = 1
     shard_size: int = 50
     merge_group: int = 32

@@ -75,11 +75,10 @@ def policy_expert_provider(name: str, expert_path: str = "") -> CandidateProvide
     """
     import torch
 
-    from lerobot_scvla.experts.factory import make_expert
-    from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
+    from lerobot_scvla.experts.factory import ExpertsConfig, make_expert
     from lerobot_scvla.policy.slow_system import PoseNormalizer, SlowObservation
 
-    expert = make_expert(SCVLAConfig(expert=name, expert_path=expert_path))
+    expert = make_expert(ExpertsConfig(name=name, path=expert_path))
 
     def provide(ctx: FailureContext, n: int) -> tuple[NDArray[np.floating], NDArray[np.floating]]:
         images = {
@@ -179,7 +178,7 @@ def relabel_dataset(cfg: RelabelConfig, provider: CandidateProvider | None = Non
     from lerobot_scvla.video_decoding import open_dataset, video_backend
 
     datasets.disable_progress_bars()
-    provider = provider or resolve_provider(cfg.experts, cfg.expert_path)
+    provider = provider or resolve_provider(cfg.experts, cfg.experts.path)
     src = open_dataset(cfg.src_repo_id, root=cfg.src_root, depth_output_unit="m")
     info = read_build_info(src.root) or {}
     params = info.get("params", {})

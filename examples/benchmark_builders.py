@@ -51,7 +51,7 @@ def env_attempt_rate(image_size: int, scenes: int) -> dict[str, float]:
         env = envs[PROCEDURAL_CATEGORIES[i % len(PROCEDURAL_CATEGORIES)]]
         t0 = time.perf_counter()
         env.reset(seed=i)
-        pose = oracle_pose(env._spec)
+        pose = oracle_pose(env.scene_spec)
         env.step(pose)
         t_episode += time.perf_counter() - t0
         t0 = time.perf_counter()

@@ -38,8 +38,8 @@ from typing import Any
 
 import torch
 
-from lerobot_scvla import prompts
 from lerobot_scvla.policy.decoding import constrained_decode
+from lerobot_scvla.policy.text import prompts
 
 REPO_ID = "local/scvla_benchmark_gpu"
 
@@ -142,7 +142,7 @@ def benchmark_decoding(args: argparse.Namespace, policy, pre, ds) -> dict[str, A
     for i in range(args.decode_samples):
         batch = pre(torch.utils.data.default_collate([ds[i % len(ds)]]))
         text = batch["scvla.prompts"][0][prompts.FAST]["text"]
-        images = policy._family_images(batch, prompts.FAST, 0) or []
+        images = policy.family_images(batch, prompts.FAST, 0) or []
         with policy.inference_weights():
             _sync(device)
             start = time.perf_counter()

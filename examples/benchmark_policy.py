@@ -31,8 +31,9 @@ from pathlib import Path
 
 import torch
 
-from lerobot_scvla import keys, prompts
+from lerobot_scvla import keys
 from lerobot_scvla.policy.decoding import constrained_decode, free_decode
+from lerobot_scvla.policy.text import prompts
 from lerobot_scvla.policy.train import offline_env
 
 _MAXRSS_WRAPPER = (

@@ -6,11 +6,12 @@ Prints, and writes as JSON with ``--output_json``:
    a test-split dataset from ``scvla-build-dataset --split=test`` (paper: detection position 0.98, rotation
    0.89, both 0.84);
 2. with ``lerobot-eval`` on seen and unseen categories: Fast, Fast+Slow (success after 1, 2, 3, 5 corrections,
-   read from one run of ``--policy.max_corrections=5``), and the fair baseline Fast x(n+1) (the fast system
-   sampled again with the same attempt budget, ``--policy.slow_system=fast_resample``), optionally the
+   read from one run of ``--policy.slow.max_corrections=5``), and the fair baseline Fast x(n+1) (the fast
+   system sampled again with the same attempt budget, ``--policy.ablations.slow_system=fast_resample``),
+   optionally the
    oracle-gated ablation (``--oracle_gated``);
 3. expert calls per episode: the adaptive slow system (only the experts the cause calls for) against always
-   asking both (``--policy.expert_selection=both``);
+   asking both (``--policy.ablations.expert_selection=both``);
 4. time per decision: the slow system's per correction beside the fast system's per pose.
 
 Example (the demo's checkpoint and its held-out test split)::
@@ -111,7 +112,7 @@ def detection_accuracy(
                 answer = policy.slow_system.cause(obs, obs.executed_pose)
                 cause_n[key] += 1
                 cause_right[key] += int(answer is truth)
-    out = detection_figures(p_yes, policy.config.detect_threshold if threshold is None else threshold)
+    out = detection_figures(p_yes, policy.config.slow.detect_threshold if threshold is None else threshold)
     out["cause"] = {k: round(cause_right[k] / n, 3) for k, n in cause_n.items()}
     out["cause_n"] = dict(cause_n)
     return out
@@ -183,12 +184,12 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             return results
     work = args.work_dir
     work.mkdir(parents=True, exist_ok=True)
-    base = [f"--policy.path={args.checkpoint}", "--policy.device=cpu", f"--policy.expert={args.expert}"]
-    base += [f"--policy.correct_with={args.correct_with}"]
+    base = [f"--policy.path={args.checkpoint}", "--policy.device=cpu", f"--policy.experts.name={args.expert}"]
+    base += [f"--policy.ablations.correct_with={args.correct_with}"]
     if args.detect_threshold is not None:
-        base.append(f"--policy.detect_threshold={args.detect_threshold}")
+        base.append(f"--policy.slow.detect_threshold={args.detect_threshold}")
     if args.expert_path:
-        base.append(f"--policy.expert_path={args.expert_path}")
+        base.append(f"--policy.experts.path={args.expert_path}")
     n_max = max(CORRECTION_COUNTS)
     for split_name, task in (("seen", args.seen), ("unseen", args.unseen)):
         env1 = EnvFlags(task=task, max_attempts=1, image_size=args.image_size)
@@ -196,10 +197,10 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         n_fr = args.fast_resample_corrections
         env_fr = EnvFlags(task=task, max_attempts=n_fr + 1, image_size=args.image_size)
         runs: list[EvalResult] = []
-        fast = [*base, "--policy.max_corrections=0"]
+        fast = [*base, "--policy.slow.max_corrections=0"]
         runs.append(run_lerobot_eval("Fast", fast, env1, args.episodes, work / f"{split_name}_fast"))
         slow = run_lerobot_eval(
-            f"Fast+Slow x{n_max}", [*base, f"--policy.max_corrections={n_max}"],
+            f"Fast+Slow x{n_max}", [*base, f"--policy.slow.max_corrections={n_max}"],
             env_slow, args.episodes, work / f"{split_name}_slow", policy_log=True,
         )  # fmt: skip
         slow.extra["success_within_corrections"] = success_by_corrections(slow.env_log)
@@ -208,14 +209,18 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         if not args.no_both_experts:
             both = run_lerobot_eval(
                 f"Fast+Slow x{n_max} (both experts)",
-                [*base, f"--policy.max_corrections={n_max}", "--policy.expert_selection=both"],
+                [*base, f"--policy.slow.max_corrections={n_max}", "--policy.ablations.expert_selection=both"],
                 env_slow, args.episodes, work / f"{split_name}_slow_both", policy_log=True,
             )  # fmt: skip
             runs.append(both)
         runs.append(
             run_lerobot_eval(
                 f"Fast x{n_fr + 1}",
-                [*base, "--policy.slow_system=fast_resample", f"--policy.max_corrections={n_fr}"],
+                [
+                    *base,
+                    "--policy.ablations.slow_system=fast_resample",
+                    f"--policy.slow.max_corrections={n_fr}",
+                ],
                 env_fr, args.episodes, work / f"{split_name}_fast_resample",
             )
         )  # fmt: skip
@@ -226,7 +231,11 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             runs.append(
                 run_lerobot_eval(
                     f"Fast+Slow x{n_max} (oracle-gated)",
-                    [*base, "--policy.slow_system=oracle_gated", f"--policy.max_corrections={n_max}"],
+                    [
+                        *base,
+                        "--policy.ablations.slow_system=oracle_gated",
+                        f"--policy.slow.max_corrections={n_max}",
+                    ],
                     env_or, args.episodes, work / f"{split_name}_oracle_gated",
                 )
             )  # fmt: skip

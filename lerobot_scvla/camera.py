@@ -1,4 +1,4 @@
-"""Depth-camera geometry (numpy only): back-projection of a depth map and its surface normals.
+"""Camera facts (numpy only): the default image size, back-projection of a depth map and its normals.
 
 Everything here is in the camera's OpenCV frame (x right, y down, z forward; :mod:`lerobot_scvla.pose`), with
 depth the distance along the camera's z axis (not along the ray) and a 3x3 pinhole ``intrinsics`` matrix.
@@ -10,6 +10,10 @@ from __future__ import annotations
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+
+DEFAULT_IMAGE_SIZE = 128
+"""Square camera image size that the env, the dataset builders and the policy default to, so that a policy
+sees at evaluation the images it was trained on (every one of them takes a flag to change it)."""
 
 PIXEL_CENTER = 0.5
 """Where a pixel's ray passes, from its top-left corner (the same offset in ``u`` and ``v``)."""

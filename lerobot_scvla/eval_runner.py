@@ -192,7 +192,7 @@ def run_lerobot_eval(
         )
         returncode, log = proc.returncode, proc.stdout + proc.stderr
     else:
-        poll = _episode_counter(env_log, env, n_episodes, progress) if progress is not None else None
+        poll = episode_counter(env_log, env, n_episodes, progress) if progress is not None else None
         returncode, log = stream_command(cmd, offline_env(), timeout, log_file, poll=poll)
     seconds = time.time() - start
     if returncode != 0 or not (output_dir / "eval_info.json").is_file():
@@ -208,7 +208,7 @@ def run_lerobot_eval(
     return result
 
 
-def _episode_counter(env_log: Path, env: EnvFlags, n_episodes: int, progress: ProgressFn) -> Any:
+def episode_counter(env_log: Path, env: EnvFlags, n_episodes: int, progress: ProgressFn) -> Any:
     """A poll function that counts the episodes the env's rollout log shows finished and reports them."""
     from lerobot_scvla.categories import resolve_task
 

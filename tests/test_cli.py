@@ -17,7 +17,7 @@ def test_lerobot_train_help_lists_scvla_options():
     out = run([venv_command("lerobot-train"), "--policy.type=scvla", "--help"])
     assert out.returncode == 0, out.stderr[-2000:]
     assert "SCVLAConfig" in out.stdout
-    for flag in ("--policy.max_corrections", "--policy.image_size", "--policy.front_key"):
+    for flag in ("--policy.slow.max_corrections", "--policy.image_size", "--policy.front_key"):
         assert flag in out.stdout
 
 

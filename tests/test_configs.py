@@ -20,14 +20,37 @@ def test_scvla_config_registered_and_defaults():
 @pytest.mark.parametrize(
     ("flags", "message"),
     [
-        ({"detect_threshold": 1.0}, "detect_threshold"),
-        ({"detect_threshold": 0.0}, "detect_threshold"),
-        ({"expert_selection": "always"}, "adaptive, both"),
+        (("slow", {"detect_threshold": 1.0}), r"--policy\.slow\.detect_threshold"),
+        (("slow", {"detect_threshold": 0.0}), r"--policy\.slow\.detect_threshold"),
+        (("slow", {"max_corrections": -1}), r"--policy\.slow\.max_corrections"),
+        (("ablations", {"expert_selection": "always"}), "adaptive, both"),
+        (("ablations", {"slow_system": "nope"}), "model, oracle_gated, fast_resample"),
+        (("adapters", {"finetune_mode": "adapters", "rank": 0}), r"--policy\.adapters\.rank > 0"),
+        (("tiny", {"lm_hidden_size": 65}), "multiple of lm_heads"),
+        (("hf", {"torch_dtype": "float8"}), r"--policy\.hf\.torch_dtype"),
+        (("experts", {"name": "oracle"}), "depth, repeat, learned"),
+        (
+            ("cofinetune", {"fast_weight": 0, "detect_weight": 0, "cause_weight": 0, "correct_weight": 0}),
+            "not all",
+        ),
     ],
 )
-def test_scvla_slow_system_flags_are_checked(flags, message):
+def test_scvla_block_flags_are_checked(flags, message):
+    from lerobot_scvla.experts.configuration_experts import ExpertsConfig
+    from lerobot_scvla.policy import configuration_blocks as blocks
+
+    types = {
+        "slow": blocks.SlowSystemConfig,
+        "ablations": blocks.AblationsConfig,
+        "adapters": blocks.AdaptersConfig,
+        "tiny": blocks.TinyBackboneConfig,
+        "hf": blocks.HFBackboneConfig,
+        "experts": ExpertsConfig,
+        "cofinetune": blocks.CoFinetuneConfig,
+    }
+    block, values = flags
     with pytest.raises(ValueError, match=message):
-        SCVLAConfig(device="cpu", **flags)
+        SCVLAConfig(device="cpu", **{block: types[block](**values)})
 
 
 def test_scvla_validate_features_names_the_problem():

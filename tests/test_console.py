@@ -178,7 +178,7 @@ def test_child_warning_lines_are_recognized():
     # Numbers and quoted names are the variable parts of a template: these two are one warning.
     job = "WARNING 2026-12-18 10:42:32 figs/eval.py:69 No job name provided, using '{}' as job name."
     first, second = (console.child_warning(job.format(n)) for n in ("scvla_act", "scvla_constant"))
-    assert console._template(first) == console._template(second)
+    assert console.message_template(first) == console.message_template(second)
 
 
 def test_train_progress_and_log_are_streamed(tmp_path):
@@ -214,11 +214,11 @@ def test_stream_command_times_out():
 
 
 def test_eval_episodes_are_counted_from_the_env_log(tmp_path):
-    from lerobot_scvla.eval_runner import EnvFlags, _episode_counter
+    from lerobot_scvla.eval_runner import EnvFlags, episode_counter
 
     env_log = tmp_path / "env.jsonl"
     seen: list[tuple[int, int | None]] = []
-    poll = _episode_counter(
+    poll = episode_counter(
         env_log, EnvFlags(task="Box,Laptop", max_attempts=2), 3, lambda d, t: seen.append((d, t))
     )
     poll()  # no log yet

@@ -1,8 +1,8 @@
 import numpy as np
 import pytest
 
-from lerobot_scvla import pose_text as T
-from lerobot_scvla.text_grammar import END, AnswerParseError
+from lerobot_scvla.policy.text import pose_text as T
+from lerobot_scvla.policy.text.grammar import END, AnswerParseError
 
 
 def test_bins_are_100_integers_in_minus50_50():

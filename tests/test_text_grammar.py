@@ -1,6 +1,13 @@
 import pytest
 
-from lerobot_scvla.text_grammar import END, AnswerGrammar, AnswerParseError, Literal, Slot, choice_grammar
+from lerobot_scvla.policy.text.grammar import (
+    END,
+    AnswerGrammar,
+    AnswerParseError,
+    Literal,
+    Slot,
+    choice_grammar,
+)
 
 
 def test_choice_grammar_yes_no():

@@ -10,6 +10,7 @@ from lerobot.envs.configs import EnvConfig
 from lerobot.processor import PolicyProcessorPipeline
 
 from lerobot_scvla import keys
+from lerobot_scvla.camera import DEFAULT_IMAGE_SIZE
 from lerobot_scvla.pose import POSE_DIM
 from lerobot_scvla.scenes import SceneFlags
 
@@ -41,7 +42,7 @@ class SapienArticulatedEnvConfig(SceneFlags, EnvConfig):
     task: str = "seen"
     fps: int = 1
     max_attempts: int = 4
-    image_size: int = 224
+    image_size: int = DEFAULT_IMAGE_SIZE
     oracle_labels: bool = False
     rollout_log: str = ""
     state_placeholder: bool = False

@@ -15,16 +15,16 @@ from __future__ import annotations
 
 import logging
 from collections.abc import Callable
-from typing import TYPE_CHECKING
 
 import gymnasium as gym
+from lerobot.envs.configs import EnvConfig
 from lerobot.envs.utils import _LazyAsyncVectorEnv, freeze_after_episode_end
 
-if TYPE_CHECKING:
-    from lerobot_scvla.envs.configuration_sapien import SapienArticulatedEnvConfig
+# The configs are :class:`~lerobot_scvla.envs.configuration_sapien.SapienArticulatedEnvConfig` s; that module
+# calls this one from ``create_envs``, so the annotations name LeRobot's base class (no import back).
 
 
-def make_env_fn(cfg: SapienArticulatedEnvConfig, category: str) -> Callable[[], gym.Env]:
+def make_env_fn(cfg: EnvConfig, category: str) -> Callable[[], gym.Env]:
     """A picklable factory of one sub-env for ``category``."""
     from functools import partial
 
@@ -33,7 +33,7 @@ def make_env_fn(cfg: SapienArticulatedEnvConfig, category: str) -> Callable[[], 
     return partial(SapienArticulatedEnv, category=category, **cfg.gym_kwargs)
 
 
-def available_categories(cfg: SapienArticulatedEnvConfig) -> list[str]:
+def available_categories(cfg: EnvConfig) -> list[str]:
     """The categories of the task flag that can be built with the chosen assets.
 
     A group (``seen`` / ``unseen`` / ``all``) keeps the categories that have a procedural generator (or, with
@@ -75,7 +75,7 @@ def available_categories(cfg: SapienArticulatedEnvConfig) -> list[str]:
 
 
 def create_sapien_envs(
-    cfg: SapienArticulatedEnvConfig, n_envs: int, use_async_envs: bool = False
+    cfg: EnvConfig, n_envs: int, use_async_envs: bool = False
 ) -> dict[str, dict[int, gym.vector.VectorEnv]]:
     """``{category: {0: VectorEnv}}`` for every category the task flag names.
 

@@ -26,6 +26,7 @@ from gymnasium import spaces
 from numpy.typing import NDArray
 
 from lerobot_scvla import keys
+from lerobot_scvla.camera import DEFAULT_IMAGE_SIZE
 from lerobot_scvla.categories import ALL_CATEGORIES, check_category
 from lerobot_scvla.pose import POSE_DIM, is_stop, orthonormalize
 from lerobot_scvla.rollout_log import EnvAttemptRecord, append_record
@@ -58,7 +59,7 @@ class SapienArticulatedEnv(gym.Env):
         assets: str = PROCEDURAL,
         seed: int = 0,
         max_attempts: int = 4,
-        image_size: int = 224,
+        image_size: int = DEFAULT_IMAGE_SIZE,
         oracle_labels: bool = False,
         rollout_log: str | None = None,
         state_placeholder: bool = False,
@@ -116,7 +117,7 @@ class SapienArticulatedEnv(gym.Env):
         from lerobot_scvla.sim.world import get_world
 
         world = get_world(render=True, image_size=self.image_size)
-        if self._spec is not None and world._spec is not self._spec:  # another sub-env loaded its scene
+        if self._spec is not None and world.loaded_spec is not self._spec:  # another sub-env loaded its scene
             world.load_spec(self._spec)
             self._spec = world.spec
         return world
@@ -125,6 +126,11 @@ class SapienArticulatedEnv(gym.Env):
     def scene_key(self) -> SceneKey:
         """The current scene's key."""
         return SceneKey(self.category, self.split, self.scene_seed, self._scene_index)
+
+    @property
+    def scene_spec(self) -> Any:
+        """The current :class:`~lerobot_scvla.sim.spec.SceneSpec` (``None`` before the first reset)."""
+        return self._spec
 
     def task_description(self) -> str:
         """The plain task of the current scene (lerobot-eval reads it with ``env.call``)."""

@@ -2,7 +2,7 @@
 
 The slow system talks to them through :mod:`~lerobot_scvla.experts.base` (the ``Expert`` interface, what an
 expert observes, its ``ExpertFeedback``) and :func:`~lerobot_scvla.experts.factory.make_expert`
-(``--policy.expert``); :mod:`~lerobot_scvla.experts.geometric` holds the simple stand-ins (``depth``,
+(``--policy.experts.name``); :mod:`~lerobot_scvla.experts.geometric` holds the simple stand-ins (``depth``,
 ``repeat``). The learned experts:
 
 * position (Where2Act's role): :class:`~lerobot_scvla.experts.position.PositionExpert`, a learned per-pixel
@@ -12,7 +12,7 @@ expert observes, its ``ExpertFeedback``) and :func:`~lerobot_scvla.experts.facto
 * reasoning (GPT-4V's role): :class:`~lerobot_scvla.experts.reasoning.ReasoningExpert`, numbered candidate
   points shown to any OpenAI-compatible chat-completions endpoint, with an offline rule when there is none;
 * :class:`~lerobot_scvla.experts.learned.LearnedExpert`: the three behind the slow system's ``Expert``
-  interface (``--policy.expert=learned``), and the experts' own zero-shot pose
+  interface (``--policy.experts.name=learned``), and the experts' own zero-shot pose
   (``--policy.type=scvla_experts``).
 
 Every expert reads an :class:`~lerobot_scvla.experts.views.RGBDView` (image, depth, intrinsics, extrinsics,

@@ -1,4 +1,4 @@
-"""Geometric stand-in experts of the slow system (``--policy.expert=depth`` / ``repeat``).
+"""Geometric stand-in experts of the slow system (``--policy.experts.name=depth`` / ``repeat``).
 
 Simple experts behind the :class:`~lerobot_scvla.experts.base.Expert` interface, seeing only the depth map and
 the camera (the real experts are :mod:`lerobot_scvla.experts.learned`'s):

@@ -1,6 +1,6 @@
 """The learned experts behind the slow system's :class:`~lerobot_scvla.experts.base.Expert` interface.
 
-``--policy.expert=learned --policy.expert_path=<dir>``: ``<dir>`` is a position-expert checkpoint
+``--policy.experts.name=learned --policy.experts.path=<dir>``: ``<dir>`` is a position-expert checkpoint
 (``config.json`` + ``model.safetensors``, from ``scvla-train-position-expert``), optionally with an
 ``experts.json`` (:class:`LearnedExpertConfig`: how many candidates the reasoning expert sees, the rotation
 expert's box, the reasoning endpoint). The experts are asked as the cause demands (paper, Section 3.2.2):
@@ -129,7 +129,8 @@ class LearnedExpert(Expert):
         """
         if not str(path).strip():
             raise ValueError(
-                "The learned experts need a position expert: pass --policy.expert_path=<dir> (a folder "
+                "The learned experts need a position expert: pass --policy.experts.path=<dir> "
+                "(--policy.expert_path=<dir> for scvla_experts; a folder "
                 "written by scvla-train-position-expert)."
             )
         path = Path(path).expanduser()

@@ -44,7 +44,7 @@ _LEROBOT_RE = re.compile(
 _ACTIVE: Console | None = None
 
 
-def _template(record: logging.LogRecord) -> str:
+def message_template(record: logging.LogRecord) -> str:
     """A record's template: its first line, numbers and quoted names masked (the de-duplication key)."""
     # A captured Python warning is one "%s" record: its text is the template.
     text = str(record.msg) if record.args and record.name != "py.warnings" else record.getMessage()
@@ -192,7 +192,7 @@ class Console:
         """Shows a warning or error record on the console unless one like it was shown already."""
         if self.verbose:
             return
-        key = (record.name, _template(record))
+        key = (record.name, message_template(record))
         with self._lock:
             if key in self._seen:
                 return

@@ -1,6 +1,7 @@
 """Constrained decoding: an answer grammar compiled for a tokenizer, and the decoders that use it.
 
-:meth:`CompiledGrammar.compile` turns an :class:`~lerobot_scvla.text_grammar.AnswerGrammar` into token ids:
+:meth:`CompiledGrammar.compile` turns an :class:`~lerobot_scvla.policy.text.grammar.AnswerGrammar` into
+token ids:
 each literal piece becomes its fixed ids (forced, fed to the model in one forward pass, never generated token
 by token), each slot a trie over its options' ids. :func:`constrained_decode` then only chooses among the
 trie's children (plus "the slot ends here" where an option is a prefix of a longer one), so the answer always
@@ -19,7 +20,7 @@ from typing import Protocol
 
 import torch
 
-from lerobot_scvla.text_grammar import AnswerGrammar, AnswerParseError, Literal
+from lerobot_scvla.policy.text.grammar import AnswerGrammar, AnswerParseError, Literal
 
 
 class TextTokenizer(Protocol):

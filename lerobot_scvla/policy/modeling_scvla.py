@@ -21,7 +21,6 @@ from __future__ import annotations
 
 import builtins
 import logging
-import os
 import random
 import time
 from collections import Counter
@@ -37,22 +36,23 @@ from lerobot.configs import PreTrainedConfig
 from lerobot.policies.pretrained import PreTrainedPolicy
 from torch import Tensor
 
-from lerobot_scvla import keys, pose_text, prompts
+from lerobot_scvla import keys
 from lerobot_scvla.experts.factory import make_expert
 from lerobot_scvla.policy.backbones import asset_files, make_backbone
-from lerobot_scvla.policy.configuration_scvla import FAST_RESAMPLE, SCVLAConfig
+from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
 from lerobot_scvla.policy.decoding import CompiledGrammar, DecodeResult, constrained_decode, free_decode
 from lerobot_scvla.policy.ema import ParameterEMA
-from lerobot_scvla.policy.processor_steps import POSE_OFFSET, POSE_SCALE, PROMPTS
+from lerobot_scvla.policy.processor_steps import PROMPTS
+from lerobot_scvla.policy.rollout_logging import PolicyRolloutLog, batch_int, batch_normalizer, batch_row
 from lerobot_scvla.policy.slow_system import (
     EpisodeState,
-    PoseNormalizer,
     SlowObservation,
     SlowSystem,
+    SlowTrace,
     make_slow_system,
-    slow_step,
+    pose_from_answer,
 )
-from lerobot_scvla.rollout_log import PolicyAttemptRecord, append_record
+from lerobot_scvla.policy.text import pose_text, prompts
 from lerobot_scvla.schema import FailureCause
 
 T = TypeVar("T", bound="SCVLAPolicy")
@@ -66,18 +66,6 @@ _HUB_KWARGS = (
     "local_files_only",
     "revision",
 )
-
-
-def _row(value: Any, i: int) -> np.ndarray | None:
-    if not isinstance(value, Tensor):
-        return None
-    return value[i].detach().to("cpu", torch.float64).numpy()
-
-
-def _scalar(value: Any, i: int, default: int) -> int:
-    if not isinstance(value, Tensor):
-        return default
-    return int(round(float(value.reshape(value.shape[0], -1)[i, 0])))
 
 
 class SCVLAPolicy(PreTrainedPolicy):
@@ -112,14 +100,15 @@ class SCVLAPolicy(PreTrainedPolicy):
         }
         self._apply_finetune_mode()
         self.ema: ParameterEMA | None = None
-        if config.ema_decay > 0:
+        if config.adapters.ema_decay > 0:
             trainable = [(n, p) for n, p in self.named_parameters() if p.requires_grad]
-            self.ema = ParameterEMA(trainable, config.ema_decay)
-        self._rng = random.Random(config.prompt_seed)
+            self.ema = ParameterEMA(trainable, config.adapters.ema_decay)
+        self._rng = random.Random(config.cofinetune.prompt_seed)
         self._detect_counts: Counter[str] = Counter()
         bin_ids = [self.tokenizer.encode(str(b)) for b in range(pose_text.BIN_MIN, pose_text.BIN_MAX + 1)]
         self._bin_token_ids = [ids[0] for ids in bin_ids] if all(len(ids) == 1 for ids in bin_ids) else None
-        self.slow_system: SlowSystem = make_slow_system(config.slow_system, self, make_expert(config))
+        self.slow_system: SlowSystem = make_slow_system(config, self, make_expert(config.experts))
+        self.rollout_log = PolicyRolloutLog(config.rollout_log) if config.rollout_log else None
         self._warned_depth = False
         self.reset()
 
@@ -129,7 +118,7 @@ class SCVLAPolicy(PreTrainedPolicy):
         groups = self.backbone.parameter_groups()
         for p in self.parameters():
             p.requires_grad_(False)
-        mode = self.config.finetune_mode
+        mode = self.config.adapters.finetune_mode
         if mode == "auto":
             mode = self.backbone.default_finetune_mode
         if mode == "full":
@@ -180,7 +169,8 @@ class SCVLAPolicy(PreTrainedPolicy):
     def _validate_peft_config(self, peft_config: Any) -> None:
         super()._validate_peft_config(peft_config)
         logging.warning(
-            "SC-VLA carries its own LoRA adapters (--policy.finetune_mode=adapters keeps model.safetensors "
+            "SC-VLA carries its own LoRA adapters (--policy.adapters.finetune_mode=adapters keeps "
+            "model.safetensors "
             "self-contained and reloadable with --policy.path); LeRobot's --peft wrapper writes an "
             "adapter-only checkpoint instead."
         )
@@ -225,13 +215,14 @@ class SCVLAPolicy(PreTrainedPolicy):
         """LeRobot's loading, plus the backbone's assets (tokenizer) from the same folder or Hub repo."""
         hub = {k: kwargs[k] for k in _HUB_KWARGS if k in kwargs}
         if config is None:
-            config = PreTrainedConfig.from_pretrained(pretrained_name_or_path, **hub)
+            config = SCVLAConfig.from_pretrained(pretrained_name_or_path, **hub)
         kwargs.setdefault("assets_dir", _assets_dir(pretrained_name_or_path, config, hub))
         return super().from_pretrained(pretrained_name_or_path, config=config, **kwargs)  # type: ignore[misc]
 
     # -------------------------------------------------------------------------------------- training
 
-    def _family_images(self, batch: dict[str, Any], family: str, i: int) -> list[tuple[str, Tensor]] | None:
+    def family_images(self, batch: dict[str, Any], family: str, i: int) -> list[tuple[str, Tensor]] | None:
+        """The images prompt ``family`` sees of frame ``i`` (``None`` when the batch lacks one)."""
         image_keys = {
             prompts.FRONT_IMAGE: self.config.front_key,
             prompts.END_STATE_IMAGE: self.config.end_state_key,
@@ -243,6 +234,19 @@ class SCVLAPolicy(PreTrainedPolicy):
                 return None
             out.append((role, img[i]))
         return out
+
+    def seed_family_sampling(self, seed: int) -> None:
+        """Restarts the prompt-family sampling from ``seed`` (``--policy.cofinetune.prompt_seed``)."""
+        self._rng.seed(seed)
+
+    @property
+    def detect_answer_counts(self) -> Counter[str]:
+        """How often each detection answer (``yes`` / ``no``) has been trained on (``detect_balance``)."""
+        return Counter(self._detect_counts)
+
+    def reset_detect_balance(self) -> None:
+        """Forgets the detection answer counts that ``detect_balance`` weights by."""
+        self._detect_counts = Counter()
 
     def _sample_family(self, rendered: dict[str, dict[str, Any]]) -> str | None:
         weights = self.config.family_weights
@@ -267,7 +271,7 @@ class SCVLAPolicy(PreTrainedPolicy):
         rows, families, images, prompt_ids, answers, generated = [], [], [], [], [], []
         for i, frame in enumerate(rendered):
             family = self._sample_family(frame)
-            imgs = self._family_images(batch, family, i) if family else None
+            imgs = self.family_images(batch, family, i) if family else None
             if family is None or imgs is None:
                 continue
             ids, gen = self.grammars[family].answer_ids(frame[family]["answer"])
@@ -293,12 +297,12 @@ class SCVLAPolicy(PreTrainedPolicy):
             logits.flatten(0, 1).float(), targets.flatten(), ignore_index=IGNORE, reduction="none"
         )
         ce = ce.view(len(rows), width)
-        if self.config.bin_label_sigma > 0 and self._bin_token_ids is not None:
+        if self.config.ablations.bin_label_sigma > 0 and self._bin_token_ids is not None:
             ce = self._soft_bin_loss(logits, targets, gen_mask, ce)
         gen_loss = (ce * gen_mask).sum(1) / gen_mask.sum(1).clamp(min=1)
         lit_loss = (ce * lit_mask).sum(1) / lit_mask.sum(1).clamp(min=1)
-        per_frame = gen_loss + self.config.literal_loss_weight * lit_loss
-        if self.config.detect_balance and self.training:
+        per_frame = gen_loss + self.config.cofinetune.literal_loss_weight * lit_loss
+        if self.config.cofinetune.detect_balance and self.training:
             per_frame = per_frame * self._detect_balance_weights(rendered, rows, families, device)
         info = self._metrics(logits, targets, gen_mask, gen_loss, lit_loss, families)
         if reduction == "none":
@@ -339,7 +343,8 @@ class SCVLAPolicy(PreTrainedPolicy):
         logp = torch.log_softmax(logits[sel].float(), dim=-1)[:, bin_ids]
         grid = torch.arange(len(bin_ids), device=logits.device, dtype=torch.float32)
         soft = torch.exp(
-            -0.5 * ((grid[None] - target_bin[sel][:, None].float()) / self.config.bin_label_sigma) ** 2
+            -0.5
+            * ((grid[None] - target_bin[sel][:, None].float()) / self.config.ablations.bin_label_sigma) ** 2
         )
         soft = soft / soft.sum(-1, keepdim=True)
         out = ce.clone()
@@ -393,6 +398,10 @@ class SCVLAPolicy(PreTrainedPolicy):
         """Clears the per-episode slow-system state (LeRobot calls it when envs reset)."""
         self._episodes: dict[int, EpisodeState] = {}
 
+    def episode_state(self, env_index: int) -> EpisodeState | None:
+        """The slow system's memory of env ``env_index``'s episode (``None`` before its first attempt)."""
+        return self._episodes.get(env_index)
+
     def set_slow_system(self, system: SlowSystem) -> None:
         """Replaces the slow system (e.g. one with the real experts)."""
         self.slow_system = system
@@ -407,20 +416,15 @@ class SCVLAPolicy(PreTrainedPolicy):
         taking the most likely one.
         """
         session = self.backbone.start_session(images, self.tokenizer.encode(text))
-        if self.config.constrained_decoding:
+        if self.config.ablations.constrained_decoding:
             if temperature > 0 and not hasattr(self, "_sampler"):
-                self._sampler = torch.Generator().manual_seed(self.config.prompt_seed)
+                self._sampler = torch.Generator().manual_seed(self.config.cofinetune.prompt_seed)
             return constrained_decode(
                 session, self.grammars[family], temperature, getattr(self, "_sampler", None)
             )
         return free_decode(
-            session, self.tokenizer, prompts.FAMILY_GRAMMARS[family], self.config.max_new_tokens
+            session, self.tokenizer, prompts.FAMILY_GRAMMARS[family], self.config.ablations.max_new_tokens
         )
-
-    def _pose_from_answer(self, result: DecodeResult) -> np.ndarray:
-        if not result.parsed:
-            return np.zeros(9)  # an unparsable free answer: the middle of the action range
-        return pose_text.dequantize([int(v) for v in result.values])  # type: ignore[union-attr]
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Any], **kwargs: Any) -> Tensor:
@@ -440,41 +444,42 @@ class SCVLAPolicy(PreTrainedPolicy):
         return out
 
     def _decide(self, batch: dict[str, Any], i: int) -> np.ndarray:
+        """Env ``i``'s pose: the fast system on the first attempt, :meth:`SlowSystem.step` on later ones."""
         start = time.perf_counter()
-        attempt = _scalar(batch.get(keys.OBS_ATTEMPT_INDEX), i, 0)
-        budget = _scalar(batch.get(keys.OBS_ATTEMPT_MAX), i, 0)
-        if budget > 0 and self.config.max_corrections > budget - 1:
-            raise ValueError(
-                f"--policy.max_corrections={self.config.max_corrections} asks for more corrections than the "
-                f"env allows (attempt.max={budget}: at most {budget - 1}); lower it or raise "
-                "--env.max_attempts."
-            )
+        attempt = batch_int(batch.get(keys.OBS_ATTEMPT_INDEX), i, 0)
+        self._check_attempt_budget(batch_int(batch.get(keys.OBS_ATTEMPT_MAX), i, 0))
         trace = self.slow_system.begin()
         if attempt <= 0 or i not in self._episodes:
             self._episodes[i] = EpisodeState()
-        resample = self.config.slow_system == FAST_RESAMPLE
-        if attempt <= 0 or (resample and attempt <= self.config.max_corrections):
-            # The fast system; with slow_system=fast_resample, sampled again on each later attempt.
-            text = self._fast_prompt(batch, i)
-            temperature = self.config.resample_temperature if attempt > 0 else 0.0
-            images = self._family_images(batch, prompts.FAST, i) or []
-            result = self.ask(prompts.FAST, text, images, temperature)
-            trace.prompts[prompts.FAST] = text
-            trace.answers[prompts.FAST] = result.text
-            pose, system = self._pose_from_answer(result), ("fast" if attempt <= 0 else "fast_resample")
-            trace.decision = "fast pose" if attempt <= 0 else f"resample {attempt}"
-        elif resample:
-            pose, system = np.full(9, np.nan), "stop"
-            trace.decision = "out of resamples"
+        if attempt <= 0:
+            pose, system = self._fast_pose(batch, i, trace), "fast"
         else:
-            obs = self.slow_observation(batch, i, attempt)
-            decision = slow_step(self.slow_system, obs, self._episodes[i], self.config.max_corrections)
-            pose = decision.pose if decision.pose is not None else np.full(9, np.nan)
-            system = "slow" if decision.pose is not None else "stop"
+            decision = self.slow_system.step(self.slow_observation(batch, i, attempt), self._episodes[i])
             trace.decision = decision.reason
-        if self.config.rollout_log:
-            self._log(batch, i, attempt, system, trace, pose, time.perf_counter() - start)
+            if decision.pose is None:
+                pose, system = np.full(9, np.nan), "stop"
+            else:
+                pose, system = decision.pose, self.slow_system.name
+        if self.rollout_log is not None:
+            self.rollout_log.record(batch, i, attempt, system, trace, pose, time.perf_counter() - start)
         return pose
+
+    def _check_attempt_budget(self, budget: int) -> None:
+        corrections = self.config.slow.max_corrections
+        if budget > 0 and corrections > budget - 1:
+            raise ValueError(
+                f"--policy.slow.max_corrections={corrections} asks for more corrections than the env allows "
+                f"(attempt.max={budget}: at most {budget - 1}); lower it or raise --env.max_attempts."
+            )
+
+    def _fast_pose(self, batch: dict[str, Any], i: int, trace: SlowTrace) -> np.ndarray:
+        """The fast system: the pose prompt about the front image, answered greedily."""
+        text = self._fast_prompt(batch, i)
+        result = self.ask(prompts.FAST, text, self.family_images(batch, prompts.FAST, i) or [])
+        trace.prompts[prompts.FAST] = text
+        trace.answers[prompts.FAST] = result.text
+        trace.decision = "fast pose"
+        return pose_from_answer(result)
 
     def _fast_prompt(self, batch: dict[str, Any], i: int) -> str:
         rendered = batch.get(PROMPTS)
@@ -487,8 +492,8 @@ class SCVLAPolicy(PreTrainedPolicy):
         """What the slow system and its experts see of env ``i`` (images, depth, camera, executed pose)."""
         task = batch.get("task")
         task = task[i] if isinstance(task, (list, tuple)) else str(task)
-        scale, offset = _row(batch.get(POSE_SCALE), i), _row(batch.get(POSE_OFFSET), i)
-        if scale is None or offset is None:
+        normalizer = batch_normalizer(batch, i)
+        if normalizer is None:
             raise ValueError("The batch lacks the pose normalization: run it through SC-VLA's pre-processor.")
         images = {}
         for role, key in (
@@ -497,75 +502,37 @@ class SCVLAPolicy(PreTrainedPolicy):
         ):
             if isinstance(batch.get(key), Tensor):
                 images[role] = batch[key][i]
-        depth = _row(batch.get(self.config.depth_key), i)
+        depth = batch_row(batch.get(self.config.experts.depth_key), i)
         if depth is not None:
-            depth = depth.reshape(depth.shape[-2:]) * (1e-3 if self.config.depth_unit == "mm" else 1.0)
+            depth = depth.reshape(depth.shape[-2:]) * (
+                1e-3 if self.config.experts.depth_unit == "mm" else 1.0
+            )
             if not self._warned_depth and np.nanmedian(depth) > 50.0:
                 self._warned_depth = True
                 logging.warning(
-                    "Depth looks like millimetres (median %.0f) but --policy.depth_unit=%s: load datasets "
-                    "with --dataset.depth_output_unit=m or set --policy.depth_unit=mm.",
+                    "Depth looks like millimetres (median %.0f) but --policy.experts.depth_unit=%s: load "
+                    "datasets "
+                    "with --dataset.depth_output_unit=m or set --policy.experts.depth_unit=mm.",
                     float(np.nanmedian(depth)),
-                    self.config.depth_unit,
+                    self.config.experts.depth_unit,
                 )
-        intrinsics = _row(batch.get(self.config.intrinsics_key), i)
-        extrinsics = _row(batch.get(keys.EXTRINSICS), i)
+        intrinsics = batch_row(batch.get(self.config.experts.intrinsics_key), i)
+        extrinsics = batch_row(batch.get(keys.EXTRINSICS), i)
         oracle_success = batch.get(keys.OBS_ORACLE_SUCCESS)
         oracle_cause = batch.get(keys.OBS_ORACLE_CAUSE)
         return SlowObservation(
             task=task,
             images=images,
-            executed_pose=_row(batch.get(keys.ATTEMPT_POSE), i),
-            normalizer=PoseNormalizer(scale, offset),
+            executed_pose=batch_row(batch.get(keys.ATTEMPT_POSE), i),
+            normalizer=normalizer,
             depth=depth,
             intrinsics=None if intrinsics is None else intrinsics.reshape(3, 3),
             extrinsics=None if extrinsics is None else extrinsics.reshape(3, 4),
             attempt=attempt,
-            scene_index=_scalar(batch.get(keys.OBS_SCENE_INDEX), i, -1),
-            oracle_success=None if oracle_success is None else bool(_scalar(oracle_success, i, 0)),
-            oracle_cause=None if oracle_cause is None else FailureCause(_scalar(oracle_cause, i, 0)),
+            scene_index=batch_int(batch.get(keys.OBS_SCENE_INDEX), i, -1),
+            oracle_success=None if oracle_success is None else bool(batch_int(oracle_success, i, 0)),
+            oracle_cause=None if oracle_cause is None else FailureCause(batch_int(oracle_cause, i, 0)),
         )
-
-    def _log(
-        self,
-        batch: dict[str, Any],
-        i: int,
-        attempt: int,
-        system: str,
-        trace: Any,
-        pose: np.ndarray,
-        seconds: float,
-    ) -> None:
-        scale, offset = _row(batch.get(POSE_SCALE), i), _row(batch.get(POSE_OFFSET), i)
-        if np.isnan(pose).any():
-            raw = np.zeros(9)
-        elif scale is not None and offset is not None:
-            raw = PoseNormalizer(scale, offset).unnormalize(pose)
-        else:
-            raw = pose
-        record = PolicyAttemptRecord(
-            scene_index=_scalar(batch.get(keys.OBS_SCENE_INDEX), i, -1),
-            attempt=attempt,
-            system=system,  # type: ignore[arg-type]
-            prompts=dict(trace.prompts),
-            answers=dict(trace.answers),
-            expert_calls=list(trace.expert_calls),
-            scores=dict(trace.scores),
-            decision=trace.decision,
-            seconds=seconds,
-            pose=[float(v) for v in raw],
-            category=_category(batch, i),
-        )
-        append_record(os.path.expanduser(self.config.rollout_log), record)
-
-
-def _category(batch: dict[str, Any], i: int) -> str:
-    """The scene's category name from the env's ``observation.scene.category`` index, else ``""``."""
-    from lerobot_scvla.categories import ALL_CATEGORIES
-
-    index = _scalar(batch.get(keys.OBS_SCENE_CATEGORY), i, -1)
-    names = list(ALL_CATEGORIES)
-    return names[index] if 0 <= index < len(names) else ""
 
 
 def _assets_dir(

@@ -10,7 +10,7 @@ Pre-processing (see :func:`lerobot_scvla.policy.processor_scvla.make_scvla_pre_p
   fine-tuning swaps in a new dataset's statistics). The reference rows give the normalizer's affine map
   ``x -> scale * x + offset``, which the policy needs to normalize poses it makes itself (expert candidates).
 * :class:`PromptStep` renders every prompt family a frame supports, and its answer when the frame has labels,
-  from the numeric facts (:mod:`lerobot_scvla.prompts`).
+  from the numeric facts (:mod:`lerobot_scvla.policy.text.prompts`).
 
 Post-processing: ``unnormalize -> stop pose / orthonormalize -> cpu``. The policy marks "the task is done,
 stop" with NaN rows; :class:`StopPoseStep` turns them into :data:`lerobot_scvla.pose.STOP_POSE` (up exactly
@@ -29,8 +29,9 @@ from lerobot.configs import PipelineFeatureType, PolicyFeature
 from lerobot.lerobot_types import EnvTransition, TransitionKey
 from lerobot.processor import ProcessorStep, ProcessorStepRegistry
 
-from lerobot_scvla import keys, pose_text, prompts
+from lerobot_scvla import keys
 from lerobot_scvla import pose as pose_lib
+from lerobot_scvla.policy.text import pose_text, prompts
 from lerobot_scvla.schema import ANSWERED_CAUSES, FailureCause
 
 # Keys the pre-processor adds (observation.* so LeRobot's converters keep them).
@@ -216,7 +217,7 @@ class UnpackPosesStep(_SameFeatures):
 
 
 def quantize_tensor(x: torch.Tensor) -> np.ndarray:
-    """Bins of normalized values (:func:`lerobot_scvla.pose_text.quantize`, exact, on the CPU)."""
+    """Bins of normalized values (:func:`lerobot_scvla.policy.text.pose_text.quantize`, exact, on the CPU)."""
     return pose_text.quantize(x.detach().to("cpu", torch.float64).numpy())
 
 

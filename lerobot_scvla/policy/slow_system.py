@@ -1,21 +1,24 @@
 """The slow system: after a failure, detection -> cause -> experts -> correction (paper, Section 3.2.2).
 
-:class:`SlowSystem` is the interface (four questions); :func:`slow_step` is the episode logic the policy runs
-on every attempt after the first:
+The policy asks the fast system on an episode's first attempt and :meth:`SlowSystem.step` on every later one.
+:class:`SlowSystem` is the interface (one decision per attempt); :class:`SelfCorrection` is the paper's
+episode logic over four questions:
 
 1. ``detect(obs, executed pose)`` on the initial view, the end state and the executed pose — "done"
-   (``P(yes) >= --policy.detect_threshold``) sends the stop action (so a wrong "yes" costs the episode, as on
-   a real robot);
+   (``P(yes) >= --policy.slow.detect_threshold``) sends the stop action (so a wrong "yes" costs the episode,
+   as on a real robot);
 2. once per episode, after the first failure: ``cause(...)`` (position / rotation / both) and
    ``experts(cause, obs, failed pose)`` — the candidates, one per allowed correction; only the experts the
-   cause calls for, unless ``--policy.expert_selection=both``;
+   cause calls for, unless ``--policy.ablations.expert_selection=both``;
 3. ``correct(obs, first failed pose, cause, candidate k)`` for correction ``k``; after ``max_corrections``
    corrections (or when candidates run out) the policy stops.
 
-:class:`ModelSlowSystem` asks the policy's own model with its prompts (:mod:`lerobot_scvla.prompts`) and takes
-candidates from an :class:`~lerobot_scvla.experts.base.Expert`. :class:`OracleGatedSlowSystem` replaces
-detection and cause with the env's oracle labels when the observation carries them
-(``--env.oracle_labels``), for labelled ablations. The real experts plug in through ``--policy.expert`` or
+:class:`ModelSlowSystem` asks the policy's own model with its prompts (:mod:`lerobot_scvla.policy.text`) and
+takes candidates from an :class:`~lerobot_scvla.experts.base.Expert`. :class:`OracleGatedSlowSystem` replaces
+detection and cause with the env's oracle labels when the observation carries them (``--env.oracle_labels``),
+for labelled ablations. :class:`FastResampleSlowSystem` is the "Fast x(n+1)" baseline: no self-correction,
+the fast prompt sampled again on each later attempt. :func:`make_slow_system` builds the one
+``--policy.ablations.slow_system`` names; other experts plug in through ``--policy.experts.name`` or
 :meth:`lerobot_scvla.policy.modeling_scvla.SCVLAPolicy.set_slow_system`.
 """
 
@@ -23,22 +26,66 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any, Protocol, override
+from typing import TYPE_CHECKING, Protocol, override
 
 import numpy as np
 import torch
 from numpy.typing import NDArray
 
-from lerobot_scvla import pose_text, prompts
 from lerobot_scvla.experts.base import Expert, ExpertFeedback
+from lerobot_scvla.policy.configuration_blocks import SLOW_SYSTEMS
 from lerobot_scvla.policy.decoding import DecodeResult
+from lerobot_scvla.policy.text import pose_text, prompts
 from lerobot_scvla.rollout_log import DETECTED_SUCCESS, ExpertCall
 from lerobot_scvla.schema import ANSWERED_CAUSES, FailureCause
 
+if TYPE_CHECKING:
+    from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
+
 DETECT_SCORE = "detect.p_yes"
 """The trace's score key of the detector's probability of "done"."""
+
+
+@dataclass(frozen=True)
+class SlowSettings:
+    """What a slow system reads of the policy's config (:meth:`from_config`).
+
+    Attributes:
+        max_corrections: later attempts the slow system may spend (``--policy.slow.max_corrections``).
+        detect_threshold: ``P(yes)`` at which detection says "done" (``--policy.slow.detect_threshold``).
+        expert_selection: ``adaptive`` or ``both`` (``--policy.ablations.expert_selection``).
+        correct_with: ``model`` or ``candidate`` (``--policy.ablations.correct_with``).
+        constrained_decoding: whether answers carry their probability
+            (``--policy.ablations.constrained_decoding``).
+        resample_temperature: the fast prompt's sampling temperature of ``fast_resample``.
+    """
+
+    max_corrections: int = 3
+    detect_threshold: float = 0.5
+    expert_selection: str = "adaptive"
+    correct_with: str = "model"
+    constrained_decoding: bool = True
+    resample_temperature: float = 1.0
+
+    @classmethod
+    def from_config(cls, config: SCVLAConfig) -> SlowSettings:
+        """The settings of ``config``'s ``slow`` and ``ablations`` blocks."""
+        return cls(
+            max_corrections=config.slow.max_corrections,
+            detect_threshold=config.slow.detect_threshold,
+            expert_selection=config.ablations.expert_selection,
+            correct_with=config.ablations.correct_with,
+            constrained_decoding=config.ablations.constrained_decoding,
+            resample_temperature=config.ablations.resample_temperature,
+        )
+
+
+def pose_from_answer(result: DecodeResult) -> NDArray[np.float64]:
+    """The normalized pose of a pose answer; an unparsable free answer gives the middle of the range."""
+    if not result.parsed:
+        return np.zeros(9)
+    return pose_text.dequantize([int(v) for v in result.values])  # type: ignore[union-attr]
 
 
 @dataclass(frozen=True)
@@ -93,7 +140,7 @@ class SlowObservation:
     oracle_cause: FailureCause | None = None
 
     def family_images(self, family: str) -> list[tuple[str, torch.Tensor]]:
-        """The images ``family`` sees (:data:`lerobot_scvla.prompts.FAMILY_IMAGES`).
+        """The images ``family`` sees (:data:`lerobot_scvla.policy.text.prompts.FAMILY_IMAGES`).
 
         Raises:
             KeyError: naming a missing image.
@@ -139,21 +186,49 @@ class EpisodeState:
 class PromptModel(Protocol):
     """The policy's model as the slow system asks it."""
 
-    def ask(self, family: str, text: str, images: list[tuple[str, torch.Tensor]]) -> DecodeResult:
-        """Answers prompt ``text`` of ``family`` about ``images``."""
+    def ask(
+        self, family: str, text: str, images: list[tuple[str, torch.Tensor]], temperature: float = 0.0
+    ) -> DecodeResult:
+        """Answers prompt ``text`` of ``family`` about ``images`` (sampled when ``temperature > 0``)."""
         ...
 
 
-class SlowSystem(ABC):
-    """The four questions of self-correction. Implementations record their prompts in :attr:`trace`."""
+@dataclass
+class SlowDecision:
+    """The slow system's decision for one attempt: a normalized pose, or ``None`` for the stop action."""
 
-    def __init__(self) -> None:
+    pose: NDArray[np.float64] | None
+    reason: str
+
+
+class SlowSystem(ABC):
+    """One decision per attempt after the first. Implementations record their prompts in :attr:`trace`.
+
+    Args:
+        settings: the budget and thresholds (default: the config's defaults).
+
+    Attributes:
+        name: the rollout log's ``system`` of the poses it sends.
+    """
+
+    name = "slow"
+
+    def __init__(self, settings: SlowSettings | None = None) -> None:
+        self.settings = settings or SlowSettings()
         self.trace = SlowTrace()
 
     def begin(self) -> SlowTrace:
         """Starts a new decision's trace and returns it."""
         self.trace = SlowTrace()
         return self.trace
+
+    @abstractmethod
+    def step(self, obs: SlowObservation, state: EpisodeState) -> SlowDecision:
+        """The pose of attempt ``obs.attempt`` (>= 1), or the stop action; updates the episode's ``state``."""
+
+
+class SelfCorrection(SlowSystem):
+    """The paper's self-correction over four questions (see the module docstring)."""
 
     @abstractmethod
     def detect(self, obs: SlowObservation, executed_pose: NDArray[np.float64]) -> bool:
@@ -179,22 +254,44 @@ class SlowSystem(ABC):
     ) -> NDArray[np.float64]:
         """The corrected pose, normalized (the policy's output space)."""
 
+    @override
+    def step(self, obs: SlowObservation, state: EpisodeState) -> SlowDecision:
+        """Detection and, if needed, cause, experts (once per episode) and one correction."""
+        if obs.executed_pose is None:
+            raise ValueError("A later attempt needs the executed pose (observation.attempt.pose).")
+        budget = self.settings.max_corrections
+        if self.detect(obs, obs.executed_pose):
+            state.stopped = True
+            return SlowDecision(None, DETECTED_SUCCESS)
+        if state.corrections >= budget:
+            state.stopped = True
+            return SlowDecision(None, "out of corrections")
+        if state.cause is None:
+            state.failed_pose = np.asarray(obs.executed_pose, np.float64).copy()
+            state.cause = self.cause(obs, state.failed_pose)
+            state.feedback = self.experts(state.cause, obs, state.failed_pose, budget)
+        if state.feedback is None or state.corrections >= len(state.feedback):
+            state.stopped = True
+            return SlowDecision(None, "out of candidates")
+        candidate = state.feedback.poses[state.corrections]
+        pose = self.correct(obs, state.failed_pose, state.cause, candidate)  # type: ignore[arg-type]
+        state.corrections += 1
+        return SlowDecision(np.asarray(pose, np.float64), f"correction {state.corrections}")
 
-class ModelSlowSystem(SlowSystem):
+
+class ModelSlowSystem(SelfCorrection):
     """Detection, cause and correction asked of the policy's model; candidates from ``expert``.
 
     Args:
         model: the policy (its :meth:`ask`).
         expert: the candidate generator.
+        settings: the budget and thresholds.
     """
 
-    def __init__(self, model: PromptModel, expert: Expert):
-        super().__init__()
+    def __init__(self, model: PromptModel, expert: Expert, settings: SlowSettings | None = None):
+        super().__init__(settings)
         self.model = model
         self.expert = expert
-
-    def _setting(self, name: str, default: Any) -> Any:
-        return getattr(getattr(self.model, "config", None), name, default)
 
     def _ask(self, family: str, text: str, obs: SlowObservation) -> DecodeResult:
         result = self.model.ask(family, text, obs.family_images(family))
@@ -212,14 +309,14 @@ class ModelSlowSystem(SlowSystem):
         if not result.parsed:
             p_yes = 0.0
         else:
-            p_chosen = math.exp(result.logprob) if self._setting("constrained_decoding", True) else 1.0
+            p_chosen = math.exp(result.logprob) if self.settings.constrained_decoding else 1.0
             p_yes = p_chosen if result.values[0] == prompts.YES else 1.0 - p_chosen  # type: ignore[index]
         self.trace.scores[DETECT_SCORE] = round(p_yes, 6)
         return p_yes
 
     @override
     def detect(self, obs: SlowObservation, executed_pose: NDArray[np.float64]) -> bool:
-        return self.p_done(obs, executed_pose) >= self._setting("detect_threshold", 0.5)
+        return self.p_done(obs, executed_pose) >= self.settings.detect_threshold
 
     @override
     def cause(self, obs: SlowObservation, executed_pose: NDArray[np.float64]) -> FailureCause:
@@ -233,7 +330,7 @@ class ModelSlowSystem(SlowSystem):
     def experts(
         self, cause: FailureCause, obs: SlowObservation, failed_pose: NDArray[np.float64], n: int
     ) -> ExpertFeedback:
-        asked = FailureCause.BOTH if self._setting("expert_selection", "adaptive") == "both" else cause
+        asked = FailureCause.BOTH if self.settings.expert_selection == "both" else cause
         feedback = self.expert.propose(asked, obs, failed_pose, n)
         self.trace.expert_calls.extend(feedback.calls)
         return feedback
@@ -246,7 +343,7 @@ class ModelSlowSystem(SlowSystem):
         cause: FailureCause,
         candidate: NDArray[np.float64],
     ) -> NDArray[np.float64]:
-        if self._setting("correct_with", "model") == "candidate":
+        if self.settings.correct_with == "candidate":
             # The ablation "experts correct alone": the candidate itself, the model not asked.
             self.trace.answers[prompts.CORRECT] = "candidate"
             return obs.normalizer.normalize(candidate)
@@ -277,50 +374,49 @@ class OracleGatedSlowSystem(ModelSlowSystem):
         return obs.oracle_cause  # type: ignore[return-value]
 
 
-@dataclass
-class SlowDecision:
-    """The slow system's decision for one attempt: a normalized pose, or ``None`` for the stop action."""
+class FastResampleSlowSystem(SlowSystem):
+    """The "Fast x(n+1)" baseline: no self-correction; each later attempt samples the fast prompt again.
 
-    pose: NDArray[np.float64] | None
-    reason: str
+    Attempts ``1 .. max_corrections`` sample the fast answer at ``resample_temperature`` (the policy's
+    sampler is seeded with ``--policy.cofinetune.prompt_seed``); the attempt after them stops.
 
-
-def slow_step(
-    system: SlowSystem, obs: SlowObservation, state: EpisodeState, max_corrections: int
-) -> SlowDecision:
-    """Runs detection and, if needed, cause, experts and one correction (see the module docstring)."""
-    if obs.executed_pose is None:
-        raise ValueError("A later attempt needs the executed pose (observation.attempt.pose).")
-    if system.detect(obs, obs.executed_pose):
-        state.stopped = True
-        return SlowDecision(None, DETECTED_SUCCESS)
-    if state.corrections >= max_corrections:
-        state.stopped = True
-        return SlowDecision(None, "out of corrections")
-    if state.cause is None:
-        state.failed_pose = np.asarray(obs.executed_pose, np.float64).copy()
-        state.cause = system.cause(obs, state.failed_pose)
-        state.feedback = system.experts(state.cause, obs, state.failed_pose, max_corrections)
-    if state.feedback is None or state.corrections >= len(state.feedback):
-        state.stopped = True
-        return SlowDecision(None, "out of candidates")
-    candidate = state.feedback.poses[state.corrections]
-    pose = system.correct(obs, state.failed_pose, state.cause, candidate)  # type: ignore[arg-type]
-    state.corrections += 1
-    return SlowDecision(np.asarray(pose, np.float64), f"correction {state.corrections}")
-
-
-def make_slow_system(name: str, model: PromptModel, expert: Expert) -> SlowSystem:
-    """The slow system ``name`` names (``model`` or ``oracle_gated``).
-
-    ``fast_resample`` (the "Fast x(n+1)" baseline, handled by the policy itself) keeps a ``model`` slow
-    system that it never calls.
+    Args:
+        model: the policy (its :meth:`ask`).
+        settings: the budget and the temperature.
     """
-    systems: Mapping[str, type[ModelSlowSystem]] = {
-        "model": ModelSlowSystem,
-        "oracle_gated": OracleGatedSlowSystem,
-        "fast_resample": ModelSlowSystem,
-    }
-    if name not in systems:
-        raise ValueError(f"Unknown slow system {name!r}; known: {', '.join(systems)}.")
-    return systems[name](model, expert)
+
+    name = "fast_resample"
+
+    def __init__(self, model: PromptModel, settings: SlowSettings | None = None):
+        super().__init__(settings)
+        self.model = model
+
+    @override
+    def step(self, obs: SlowObservation, state: EpisodeState) -> SlowDecision:
+        if obs.attempt > self.settings.max_corrections:
+            state.stopped = True
+            return SlowDecision(None, "out of resamples")
+        text = prompts.render_fast_prompt(obs.task)
+        result = self.model.ask(
+            prompts.FAST, text, obs.family_images(prompts.FAST), self.settings.resample_temperature
+        )
+        self.trace.prompts[prompts.FAST] = text
+        self.trace.answers[prompts.FAST] = result.text
+        return SlowDecision(pose_from_answer(result), f"resample {obs.attempt}")
+
+
+def make_slow_system(config: SCVLAConfig, model: PromptModel, expert: Expert) -> SlowSystem:
+    """The slow system ``config.ablations.slow_system`` names, with the config's settings.
+
+    Raises:
+        ValueError: naming the known slow systems.
+    """
+    name = config.ablations.slow_system
+    settings = SlowSettings.from_config(config)
+    if name == "model":
+        return ModelSlowSystem(model, expert, settings)
+    if name == "oracle_gated":
+        return OracleGatedSlowSystem(model, expert, settings)
+    if name == "fast_resample":
+        return FastResampleSlowSystem(model, settings)
+    raise ValueError(f"Unknown slow system {name!r}; known: {', '.join(SLOW_SYSTEMS)}.")

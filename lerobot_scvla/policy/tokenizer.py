@@ -2,7 +2,7 @@
 
 Vocabulary, in this order: special tokens, 256 byte tokens (``<0x00>`` ...), printable ASCII characters,
 the 100 pose bins (``-49`` ... ``50``) as single tokens, then words: every word of the prompt templates and
-answers (:mod:`lerobot_scvla.prompts`), the PartNet category names and common task words.
+answers (:mod:`lerobot_scvla.policy.text.prompts`), the PartNet category names and common task words.
 
 Pre-tokenization splits text into words with their leading space (`` contact``; ``3D`` stays one word),
 integers (never with a space, so a bin is the same token in a prompt and in an answer), single whitespace
@@ -25,7 +25,8 @@ import string
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 
-from lerobot_scvla import categories, pose_text, prompts
+from lerobot_scvla import categories
+from lerobot_scvla.policy.text import pose_text, prompts
 
 TOKENIZER_FILE = "scvla_tokenizer.json"
 TOKENIZER_FORMAT = "scvla-word-tokenizer"

@@ -137,7 +137,7 @@ def train_command(
         log_freq: metric lines every this many steps (default: steps // 10, at least 1).
         save_freq: checkpoint every this many steps (default: only at the end).
         num_workers: data-loader workers.
-        extra_args: more ``--key=value`` flags (e.g. ``--policy.ema_decay=0.999``).
+        extra_args: more ``--key=value`` flags (e.g. ``--policy.adapters.ema_decay=0.999``).
     """
     policy_flag = (
         f"--policy.path={policy_path}" if policy_path is not None else f"--policy.type={policy_type}"
@@ -195,7 +195,8 @@ def train_tiny(
         steps: optimizer steps (300 steps at batch 8 take a few minutes on 2 CPU cores).
         batch_size: frames per step.
         policy_path: continue from this checkpoint (``--policy.path``), e.g. for CPL rounds.
-        extra_args: more flags, e.g. ``["--policy.finetune_mode=adapters", "--policy.ema_decay=0.999"]``.
+        extra_args: more flags, e.g. ``["--policy.adapters.finetune_mode=adapters",
+            "--policy.adapters.ema_decay=0.999"]``.
         device: ``cpu`` or ``cuda``.
         timeout: seconds before the run is killed.
         check: raise if the run fails.

@@ -23,6 +23,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from lerobot_scvla.camera import DEFAULT_IMAGE_SIZE
 from lerobot_scvla.pose import angle_deg, camera_to_world, is_stop, orthonormalize
 from lerobot_scvla.scenes import PROCEDURAL, SceneKey
 from lerobot_scvla.sim.geometry import BASE_LINK, NO_LINK
@@ -114,7 +115,7 @@ class SapienWorld:
     def __init__(
         self,
         render: bool = False,
-        image_size: int | tuple[int, int] = 224,
+        image_size: int | tuple[int, int] = DEFAULT_IMAGE_SIZE,
         suction: SuctionConfig | None = None,
         self_collision: bool = False,
     ) -> None:
@@ -306,6 +307,16 @@ class SapienWorld:
         return self._spec
 
     @property
+    def loaded_spec(self) -> SceneSpec | None:
+        """The loaded scene, or ``None`` before the first :meth:`load`."""
+        return self._spec
+
+    @property
+    def links(self) -> tuple[Any, ...]:
+        """The object's SAPIEN links: the base first, then one per part (in ``spec.obj.parts`` order)."""
+        return tuple(self._links)
+
+    @property
     def qpos(self) -> NDArray[np.float64]:
         """Every part's current joint value (in ``spec.obj.parts`` order)."""
         return np.asarray(self._articulation.get_qpos(), dtype=np.float64)
@@ -459,7 +470,7 @@ def _respec(spec: SceneSpec, size: tuple[int, int]) -> SceneSpec:
 _WORLDS: dict[tuple[bool, tuple[int, int]], SapienWorld] = {}
 
 
-def get_world(render: bool = False, image_size: int | tuple[int, int] = 224) -> SapienWorld:
+def get_world(render: bool = False, image_size: int | tuple[int, int] = DEFAULT_IMAGE_SIZE) -> SapienWorld:
     """The process-wide :class:`SapienWorld` for ``(render, image_size)``, created on first use.
 
     One render-mode world per process is the intended use (each new Scene compiles shaders for seconds);

@@ -25,7 +25,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-from lerobot_scvla import categories, pose_text, prompts
+from lerobot_scvla import categories
+from lerobot_scvla.policy.text import pose_text, prompts
 
 TINY_ARCHITECTURES: tuple[str, ...] = ("idefics3", "qwen2_vl", "paligemma")
 

@@ -20,6 +20,7 @@ import logging
 import sys
 from pathlib import Path
 
+from lerobot_scvla.camera import DEFAULT_IMAGE_SIZE
 from lerobot_scvla.viz.recording import DEFAULT_GRPC_PORT, DEFAULT_WEB_PORT, MODES, how_to_open
 
 
@@ -57,7 +58,7 @@ def build_parser() -> argparse.ArgumentParser:
         r, "scene_index", type=int, default=None, help="the episode's scene index (default: a corrected one)"
     )
     _flag(r, "category", default=None, help="the category, when the log holds the scene index in several")
-    _flag(r, "image_size", type=int, default=224, help="the env's image size (not in the log)")
+    _flag(r, "image_size", type=int, default=DEFAULT_IMAGE_SIZE, help="the env's image size (not in the log)")
     _flag(r, "assets", default="procedural", help="the env's --env.assets (a PartNet-Mobility folder)")
     _flag(r, "no_render", action="store_true", help="no SAPIEN rendering: geometry (ray-cast depth) only")
     o = p.add_argument_group("output")

@@ -2,8 +2,8 @@
 
 The env half is real: :class:`~lerobot_scvla.envs.sapien_env.SapienArticulatedEnv` executes both poses and
 writes its rollout log. The policy half is **scripted** (no checkpoint needed): the prompts are the policy's
-own templates (:mod:`lerobot_scvla.prompts`) filled with this episode's poses, the answers are the poses that
-were executed, and the expert candidates are oracle poses (``answered_by="scripted oracle"``).
+own templates (:mod:`lerobot_scvla.policy.text.prompts`) filled with this episode's poses, the answers are
+the poses that were executed, and the expert candidates are oracle poses (``answered_by="scripted oracle"``).
 
 Run ``python -m lerobot_scvla.viz.demo OUT_DIR`` (after ``source .venv/bin/activate``, which applies the
 Vulkan exports): it writes ``env.jsonl``, ``policy.jsonl``, ``rollout.rrd`` and ``rollout.png``.
@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
+from lerobot_scvla.camera import DEFAULT_IMAGE_SIZE
 from lerobot_scvla.rollout_log import ExpertCall, PolicyAttemptRecord, append_record
 
 DEMO_RANGE = (np.r_[-2.0, -2.0, 2.0, -1, -1, -1, -1, -1, -1], np.r_[2.0, 2.0, 8.0, 1, 1, 1, 1, 1, 1])
@@ -24,7 +25,7 @@ DEMO_RANGE = (np.r_[-2.0, -2.0, 2.0, -1, -1, -1, -1, -1, -1], np.r_[2.0, 2.0, 8.
 
 
 def _bins(pose: NDArray[np.float64]) -> NDArray[np.int64]:
-    from lerobot_scvla import pose_text
+    from lerobot_scvla.policy.text import pose_text
 
     lo, hi = DEMO_RANGE
     return pose_text.quantize(2.0 * (np.asarray(pose) - lo) / (hi - lo) - 1.0)
@@ -49,11 +50,14 @@ def body_pose(spec, obs, good: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def write_demo_rollout(
-    folder: str | Path, category: str = "StorageFurniture", scene_index: int = 0, image_size: int = 224
+    folder: str | Path,
+    category: str = "StorageFurniture",
+    scene_index: int = 0,
+    image_size: int = DEFAULT_IMAGE_SIZE,
 ) -> tuple[Path, Path]:
     """Runs the demo episode and writes ``env.jsonl`` and ``policy.jsonl`` in ``folder``; returns both."""
-    from lerobot_scvla import prompts
     from lerobot_scvla.envs.sapien_env import SapienArticulatedEnv
+    from lerobot_scvla.policy.text import prompts
     from lerobot_scvla.schema import FailureCause
     from lerobot_scvla.sim.oracle import oracle_pose, oracle_poses
     from lerobot_scvla.sim.world import get_world
@@ -130,7 +134,7 @@ def main(argv: list[str] | None = None) -> int:
     p.add_argument("out_dir", type=Path)
     p.add_argument("--category", default="StorageFurniture")
     p.add_argument("--scene_index", type=int, default=0)
-    p.add_argument("--image_size", type=int, default=224)
+    p.add_argument("--image_size", type=int, default=DEFAULT_IMAGE_SIZE)
     args = p.parse_args(argv)
     env_log, policy_log = write_demo_rollout(args.out_dir, args.category, args.scene_index, args.image_size)
     rrd = save_episode_recording(

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from lerobot_scvla.camera import DEFAULT_IMAGE_SIZE
 from lerobot_scvla.viz.blueprint import dataset_blueprint
 from lerobot_scvla.viz.recording import (
     DEFAULT_GRPC_PORT,
@@ -35,7 +36,7 @@ def save_episode_recording(
     out_path: str | Path,
     *,
     category: str | None = None,
-    image_size: int = 224,
+    image_size: int = DEFAULT_IMAGE_SIZE,
     render: bool = True,
     heatmaps: Mapping[int, NDArray[np.floating]] | None = None,
     png_path: str | Path | None = None,
@@ -144,7 +145,7 @@ def summary_png(
     out_path: str | Path,
     *,
     category: str | None = None,
-    image_size: int = 224,
+    image_size: int = DEFAULT_IMAGE_SIZE,
     render: bool = True,
     assets: str = "procedural",
 ) -> Path:

@@ -24,6 +24,7 @@ import numpy as np
 import rerun as rr
 from numpy.typing import NDArray
 
+from lerobot_scvla.camera import DEFAULT_IMAGE_SIZE
 from lerobot_scvla.rollout_log import (
     EnvAttemptRecord,
     JoinedAttempt,
@@ -38,8 +39,6 @@ from lerobot_scvla.viz.views import AttemptView, CameraFrame, Candidates, Episod
 
 logger = logging.getLogger(__name__)
 
-DEFAULT_IMAGE_SIZE = 224
-"""The rollout log does not record the env's image size; the 3-D geometry does not depend on it."""
 
 
 class RolloutLogError(ValueError):

@@ -28,7 +28,7 @@ def make_env(render_device):
 def oracle(env):
     from lerobot_scvla.sim.oracle import oracle_pose
 
-    return oracle_pose(env._spec)
+    return oracle_pose(env.scene_spec)
 
 
 def test_observation_matches_the_space_and_holds_no_labels(make_env):

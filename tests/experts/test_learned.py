@@ -76,15 +76,15 @@ def test_zero_shot_poses_are_valid(expert, view):
 
 
 def test_scvla_policy_makes_the_learned_expert(position_checkpoint):
-    from lerobot_scvla.experts.factory import EXPERTS, make_expert
+    from lerobot_scvla.experts.factory import EXPERTS, ExpertsConfig, make_expert
     from lerobot_scvla.experts.learned import LearnedExpert
     from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
 
     assert "learned" in EXPERTS
-    cfg = SCVLAConfig(expert="learned", expert_path=str(position_checkpoint), device="cpu")
-    assert isinstance(make_expert(cfg), LearnedExpert)
-    with pytest.raises(ValueError, match="expert_path"):
-        make_expert(SCVLAConfig(expert="learned", device="cpu"))
+    cfg = SCVLAConfig(experts=ExpertsConfig(name="learned", path=str(position_checkpoint)), device="cpu")
+    assert isinstance(make_expert(cfg.experts), LearnedExpert)
+    with pytest.raises(ValueError, match=r"--policy\.experts\.path"):
+        make_expert(ExpertsConfig(name="learned"))
 
 
 def test_experts_json_configures_the_bundle(position_checkpoint, tmp_path):

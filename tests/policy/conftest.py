@@ -28,23 +28,41 @@ def dataset(synthetic_root: Path):
     return LeRobotDataset(REPO_ID, root=synthetic_root, depth_output_unit="m")
 
 
+SMALL_TINY = dict(
+    image_grid=2, lm_hidden_size=64, lm_layers=2, lm_heads=2, lm_kv_heads=2, lm_intermediate_size=128
+)
+
+
 def small_config(**overrides):
+    """A small SC-VLA config: fields as keywords, blocks as dicts (``slow={"max_corrections": 1}``)."""
+    from lerobot_scvla.experts.configuration_experts import ExpertsConfig
+    from lerobot_scvla.policy.configuration_blocks import (
+        AblationsConfig,
+        AdaptersConfig,
+        CoFinetuneConfig,
+        HFBackboneConfig,
+        SlowSystemConfig,
+        TinyBackboneConfig,
+    )
     from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
 
-    kwargs = dict(
-        device="cpu",
-        push_to_hub=False,
-        image_size=IMAGE_SIZE,
-        image_grid=2,
-        lm_hidden_size=64,
-        lm_layers=2,
-        lm_heads=2,
-        lm_kv_heads=2,
-        lm_intermediate_size=128,
-        lora_rank=4,
-    )
-    kwargs.update(overrides)
-    return SCVLAConfig(**kwargs)
+    block_types = {
+        "tiny": TinyBackboneConfig,
+        "hf": HFBackboneConfig,
+        "adapters": AdaptersConfig,
+        "cofinetune": CoFinetuneConfig,
+        "slow": SlowSystemConfig,
+        "experts": ExpertsConfig,
+        "ablations": AblationsConfig,
+    }
+    blocks: dict[str, dict] = {"tiny": dict(SMALL_TINY), "adapters": {"rank": 4}}
+    top = dict(device="cpu", push_to_hub=False, image_size=IMAGE_SIZE)
+    for key, value in overrides.items():
+        if key in block_types:
+            blocks.setdefault(key, {}).update(value)
+        else:
+            top[key] = value
+    return SCVLAConfig(**top, **{k: block_types[k](**v) for k, v in blocks.items()})
 
 
 def make_small_policy(dataset, **overrides):

@@ -1,10 +1,10 @@
 import pytest
 import torch
 
-from lerobot_scvla import pose_text, prompts
 from lerobot_scvla.policy.decoding import CompiledGrammar, constrained_decode, free_decode
+from lerobot_scvla.policy.text import pose_text, prompts
+from lerobot_scvla.policy.text.grammar import AnswerGrammar, Literal, Slot
 from lerobot_scvla.policy.tokenizer import WordTokenizer
-from lerobot_scvla.text_grammar import AnswerGrammar, Literal, Slot
 from tests.policy.conftest import raw_batch
 
 
@@ -93,7 +93,7 @@ def test_untrained_model_always_parses(small_policy, dataset):
     for i in range(6):
         frame = batch["scvla.prompts"][i]
         for family in (prompts.FAST, prompts.DETECT, prompts.CAUSE):
-            images = policy._family_images(batch, family, i)
+            images = policy.family_images(batch, family, i)
             result = policy.ask(family, frame[family]["text"], images)
             assert result.parsed, result.text
             prompts.FAMILY_GRAMMARS[family].parse(result.text)
@@ -103,12 +103,14 @@ def test_untrained_model_always_parses(small_policy, dataset):
 def test_free_generation_of_the_same_model_runs(dataset):
     from tests.policy.conftest import make_small_policy
 
-    policy, pre, _ = make_small_policy(dataset, constrained_decoding=False, max_new_tokens=12)
+    policy, pre, _ = make_small_policy(
+        dataset, ablations={"constrained_decoding": False, "max_new_tokens": 12}
+    )
     batch = pre(raw_batch(dataset, [0]))
     result = policy.ask(
         prompts.FAST,
         batch["scvla.prompts"][0][prompts.FAST]["text"],
-        policy._family_images(batch, prompts.FAST, 0),
+        policy.family_images(batch, prompts.FAST, 0),
     )
     assert result.generated_tokens <= 12
 

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 import torch
 
-from lerobot_scvla import pose_text, prompts
+from lerobot_scvla.policy.text import pose_text, prompts
 from lerobot_scvla.policy.train import LAST_CHECKPOINT, offline_env, parse_train_log, train_command
 from lerobot_scvla.testing import TINY_ARCHITECTURES, build_tiny_hf_model
 from tests.conftest import REPO
@@ -134,7 +134,7 @@ def test_policy_trains_adapters_and_decodes_parseable_poses(tiny_models, dataset
     policy.eval()
     obs = pre(env_observation(dataset, [0, 1], attempt=0))
     text = obs["scvla.prompts"][0]["fast"]["text"]
-    result = policy.ask(prompts.FAST, text, policy._family_images(obs, prompts.FAST, 0))
+    result = policy.ask(prompts.FAST, text, policy.family_images(obs, prompts.FAST, 0))
     assert result.parsed and len(result.values) == 9
     assert prompts.POSE_GRAMMAR.parse(result.text) == result.values
     action = post(policy.select_action(obs))
@@ -146,7 +146,9 @@ def test_bfloat16_base_with_float32_adapters(tiny_models, dataset):
 
     assert resolve_dtype("auto", "cpu") is torch.float32
     assert resolve_dtype("float16", "cpu") is torch.float16
-    policy, pre, _ = make_small_policy(dataset, backbone=tiny_models["qwen2_vl"], torch_dtype="bfloat16")
+    policy, pre, _ = make_small_policy(
+        dataset, backbone=tiny_models["qwen2_vl"], hf={"torch_dtype": "bfloat16"}
+    )
     base = [p for n, p in policy.backbone.named_parameters() if "lora_" not in n]
     assert all(p.dtype is torch.bfloat16 for p in base)
     assert all(p.dtype is torch.float32 for p in policy.get_optim_params())
@@ -154,17 +156,17 @@ def test_bfloat16_base_with_float32_adapters(tiny_models, dataset):
     loss.backward()
     assert torch.isfinite(loss) and all(p.grad is not None for p in policy.get_optim_params())
     with pytest.raises(ValueError, match="torch_dtype"):
-        small_config(torch_dtype="float8")
+        small_config(hf={"torch_dtype": "float8"})
 
 
 def test_gradient_checkpointing_trains_the_same_adapters(tiny_models, dataset):
     losses, grads = [], []
     for checkpointing in (False, True):
         policy, pre, _ = make_small_policy(
-            dataset, backbone=tiny_models["idefics3"], hf_gradient_checkpointing=checkpointing
+            dataset, backbone=tiny_models["idefics3"], hf={"gradient_checkpointing": checkpointing}
         )
         policy.train()
-        policy._rng.seed(0)
+        policy.seed_family_sampling(0)
         loss, _ = policy.forward(pre(raw_batch(dataset, [0, 1, 2, 3])))
         loss.backward()
         losses.append(loss.detach())
@@ -176,14 +178,14 @@ def test_gradient_checkpointing_trains_the_same_adapters(tiny_models, dataset):
 
 def test_finetune_modes_and_trained_modules(tiny_models, dataset):
     path = tiny_models["idefics3"]
-    full, _, _ = make_small_policy(dataset, backbone=path, finetune_mode="full")
+    full, _, _ = make_small_policy(dataset, backbone=path, adapters={"finetune_mode": "full"})
     counts = full.parameter_counts()
     assert counts["trainable"] == counts["total"] - counts["adapters"]
-    with_projector, _, _ = make_small_policy(dataset, backbone=path, hf_trainable_modules=["connector"])
+    with_projector, _, _ = make_small_policy(dataset, backbone=path, hf={"trainable_modules": ["connector"]})
     names = {n for n, p in with_projector.named_parameters() if p.requires_grad}
     assert any(".connector." in n for n in names) and any("lora_" in n for n in names)
     assert not any("vision_model" in n for n in names)
-    every, _, _ = make_small_policy(dataset, backbone=path, hf_lora_targets=["all-linear"])
+    every, _, _ = make_small_policy(dataset, backbone=path, adapters={"targets": ["all-linear"]})
     assert len(every.backbone.lora_modules) == 7  # q, k, v, o, gate, up, down of the one layer
 
 
@@ -196,7 +198,7 @@ def test_checkpoint_holds_only_trained_tensors_and_reloads(tiny_models, dataset,
     from lerobot_scvla.policy.backbones.hf import HF_BACKBONE_FILE
     from lerobot_scvla.policy.modeling_scvla import SCVLAPolicy
 
-    policy, pre, _ = make_small_policy(dataset, backbone=tiny_models["qwen2_vl"], ema_decay=0.9)
+    policy, pre, _ = make_small_policy(dataset, backbone=tiny_models["qwen2_vl"], adapters={"ema_decay": 0.9})
     with torch.no_grad():
         for p in policy.get_optim_params():
             p.add_(0.1 * torch.randn_like(p))
@@ -243,7 +245,9 @@ def test_checkpoint_holds_only_trained_tensors_and_reloads(tiny_models, dataset,
 def test_full_finetuning_checkpoint_holds_the_whole_model(tiny_models, dataset, tmp_path):
     from safetensors import safe_open
 
-    policy, _, _ = make_small_policy(dataset, backbone=tiny_models["idefics3"], finetune_mode="full")
+    policy, _, _ = make_small_policy(
+        dataset, backbone=tiny_models["idefics3"], adapters={"finetune_mode": "full"}
+    )
     policy.save_pretrained(tmp_path / "ckpt")
     with safe_open(tmp_path / "ckpt" / "model.safetensors", "pt") as f:
         keys = set(f.keys())
@@ -269,12 +273,12 @@ def test_trust_remote_code_is_off_unless_asked_and_reaches_from_pretrained(tiny_
             return _original(klass, *args, **kwargs)
 
         monkeypatch.setattr(cls, "from_pretrained", classmethod(spy))
-    assert small_config().trust_remote_code is False
+    assert small_config().hf.trust_remote_code is False
     _backbone(tiny_models["idefics3"])
     names = {"AutoConfig", "AutoProcessor", "AutoModelForImageTextToText"}
     assert {n for n, _ in seen} == names and all(v is False for _, v in seen)
     seen.clear()
-    _backbone(tiny_models["idefics3"], trust_remote_code=True)
+    _backbone(tiny_models["idefics3"], hf={"trust_remote_code": True})
     assert {n for n, _ in seen} == names and all(v is True for _, v in seen)
 
 
@@ -322,7 +326,7 @@ def test_clear_errors(tiny_models, tmp_path, monkeypatch):
     assert bool(torch.isfinite(session.logits).all())
     from lerobot_scvla.testing.hf_tiny import QWEN2_VL_CHAT_TEMPLATE
 
-    templated = _backbone(str(no_chat), hf_chat_template=QWEN2_VL_CHAT_TEMPLATE)
+    templated = _backbone(str(no_chat), hf={"chat_template": QWEN2_VL_CHAT_TEMPLATE})
     assert templated.chat_template and templated.prompt_format == hf.CHAT_TEMPLATE_FORMAT
     assert templated.tokenizer.hf.convert_ids_to_tokens(templated.tokenizer.eos_id) == "<|im_end|>"
 
@@ -336,17 +340,19 @@ def test_clear_errors(tiny_models, tmp_path, monkeypatch):
 
     monkeypatch.setattr(hf, "load_hf_parts", without_image_token)
     message = rf"(?s){re.escape(repr(str(no_chat)))}.*neither a chat template nor an image token"
-    with pytest.raises(ValueError, match=message + r".*--policy\.hf_chat_template"):
+    with pytest.raises(ValueError, match=message + r".*--policy\.hf\.chat_template"):
         _backbone(str(no_chat))
-    assert _backbone(str(no_chat), hf_chat_template=QWEN2_VL_CHAT_TEMPLATE).prompt_format == "chat_template"
+    assert (
+        _backbone(str(no_chat), hf={"chat_template": QWEN2_VL_CHAT_TEMPLATE}).prompt_format == "chat_template"
+    )
     monkeypatch.undo()
 
     with pytest.raises(ValueError, match="match no linear layer"):
-        _backbone(tiny_models["qwen2_vl"], hf_lora_targets=["no_such_proj"])
+        _backbone(tiny_models["qwen2_vl"], adapters={"targets": ["no_such_proj"]})
     with pytest.raises(ValueError, match="matches no module"):
-        _backbone(tiny_models["qwen2_vl"], hf_trainable_modules=["no_such_module"])
+        _backbone(tiny_models["qwen2_vl"], hf={"trainable_modules": ["no_such_module"]})
     with pytest.raises(ValueError, match="base is frozen"):
-        _backbone(tiny_models["qwen2_vl"], lora_rank=0)
+        _backbone(tiny_models["qwen2_vl"], adapters={"rank": 0})
 
 
 # ------------------------------------------------------------------------ models without a chat template
@@ -399,14 +405,14 @@ def test_paligemma_without_chat_template_trains_and_reloads(tiny_models, dataset
     action = policy.select_action(obs)
     torch.testing.assert_close(again.select_action(obs), action)
     text = obs["scvla.prompts"][0]["fast"]["text"]
-    result = again.ask(prompts.FAST, text, again._family_images(obs, prompts.FAST, 0))
+    result = again.ask(prompts.FAST, text, again.family_images(obs, prompts.FAST, 0))
     assert result.parsed and prompts.POSE_GRAMMAR.parse(result.text) == result.values
 
 
 def test_processor_format_input_ids_equal_paligemma_processors(tiny_models, monkeypatch, caplog):
     from transformers import AutoTokenizer, PaliGemmaProcessor
 
-    from lerobot_scvla.policy.backbones.hf import _to_uint8
+    from lerobot_scvla.policy.backbones.hf import to_uint8
 
     with caplog.at_level(logging.INFO):
         backbone = _backbone(tiny_models["paligemma"]).eval()
@@ -430,9 +436,9 @@ def test_processor_format_input_ids_equal_paligemma_processors(tiny_models, monk
         text = line + prompt
         prompt_ids = tok.encode(prompt)
         assert tok.decode(prompt_ids) == prompt
-        ids, aligned, extras = backbone._process([images], [prompt_ids])
+        ids, aligned, extras = backbone.process_inputs([images], [prompt_ids])
         assert not warnings  # the backbone places the image tokens itself
-        pics = [_to_uint8(img) for _, img in images]
+        pics = [to_uint8(img) for _, img in images]
         # What PaliGemma's processor builds on its own, default special tokens and all.
         ref = reference(text=text, images=[pics], return_tensors="pt")
         assert warnings and "passing both" in warnings[-1]
@@ -494,7 +500,7 @@ def test_lerobot_train_then_policy_path(tiny_models, synthetic_root, dataset, tm
     obs = pre(env_observation(dataset, [0, 1], attempt=0))
     for i in range(2):
         text = obs["scvla.prompts"][i]["fast"]["text"]
-        result = policy.ask(prompts.FAST, text, policy._family_images(obs, prompts.FAST, i))
+        result = policy.ask(prompts.FAST, text, policy.family_images(obs, prompts.FAST, i))
         assert result.parsed and prompts.POSE_GRAMMAR.parse(result.text) == result.values
     action = post(policy.select_action(obs))
     assert action.shape == (2, 9) and bool(torch.isfinite(action).all())

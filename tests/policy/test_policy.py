@@ -5,8 +5,8 @@ import pytest
 import torch
 
 from lerobot_scvla import pose as pose_lib
-from lerobot_scvla import prompts
 from lerobot_scvla.policy.modeling_scvla import SCVLAPolicy
+from lerobot_scvla.policy.text import prompts
 from lerobot_scvla.policy.tokenizer import TOKENIZER_FILE
 from lerobot_scvla.rollout_log import PolicyAttemptRecord, read_records
 from tests.policy.conftest import env_observation, make_small_policy, raw_batch
@@ -27,7 +27,9 @@ def test_forward_loss_on_answer_tokens_and_backward(small_policy, dataset):
 
 
 def test_family_weights_select_the_prompts(dataset):
-    policy, pre, _ = make_small_policy(dataset, detect_weight=0, cause_weight=0, correct_weight=0)
+    policy, pre, _ = make_small_policy(
+        dataset, cofinetune={"detect_weight": 0, "cause_weight": 0, "correct_weight": 0}
+    )
     batch = pre(raw_batch(dataset, list(range(len(dataset)))[-8:]))
     _, info = policy.forward(batch)
     assert "loss_fast" in info and not {"loss_detect", "loss_cause", "loss_correct"} & set(info)
@@ -38,24 +40,27 @@ def test_detect_balance_gives_yes_and_no_equal_weight(dataset):
 
     from tests.policy.conftest import frame_indices
 
-    policy, pre, _ = make_small_policy(dataset, fast_weight=0, cause_weight=0, correct_weight=0)
+    policy, pre, _ = make_small_policy(
+        dataset, cofinetune={"fast_weight": 0, "cause_weight": 0, "correct_weight": 0}
+    )
     idx = frame_indices(dataset)
     failures = [i for k, v in idx.items() if k != "success" for i in v]
     batch = pre(raw_batch(dataset, idx["success"][:3] + failures[:1]))
     policy.train()
-    policy.config.detect_balance = False
+    policy.config.cofinetune.detect_balance = False
     plain, _ = policy.forward(batch, reduction="none")
-    policy.config.detect_balance = True
-    policy._detect_counts = Counter()
+    policy.config.cofinetune.detect_balance = True
+    policy.reset_detect_balance()
     balanced, _ = policy.forward(batch, reduction="none")
     weights = torch.tensor([4 / 6, 4 / 6, 4 / 6, 4 / 2])  # 3 yes, 1 no: each class weighs half in total
     torch.testing.assert_close(balanced.detach(), plain.detach() * weights)
-    assert policy._detect_counts == Counter({prompts.YES: 3, prompts.NO: 1})
+    assert policy.detect_answer_counts == Counter({prompts.YES: 3, prompts.NO: 1})
 
 
 def test_literal_tokens_only_weigh_in_with_their_weight(dataset):
     policy, pre, _ = make_small_policy(
-        dataset, literal_loss_weight=0.0, detect_weight=0, cause_weight=0, correct_weight=0
+        dataset,
+        cofinetune={"literal_loss_weight": 0.0, "detect_weight": 0, "cause_weight": 0, "correct_weight": 0},
     )
     batch = pre(raw_batch(dataset, [0, 1]))
     loss, info = policy.forward(batch)
@@ -70,7 +75,7 @@ def test_finetune_modes_and_parameter_groups(dataset):
     groups = full.backbone.parameter_groups()
     assert all(id(p) not in trainable for p in groups["adapters"])
     assert all(id(p) in trainable for p in groups["language_model"])
-    adapters, _, _ = make_small_policy(dataset, finetune_mode="adapters")
+    adapters, _, _ = make_small_policy(dataset, adapters={"finetune_mode": "adapters"})
     assert {id(p) for p in adapters.get_optim_params()} == {
         id(p) for p in adapters.backbone.parameter_groups()["adapters"]
     }
@@ -78,7 +83,7 @@ def test_finetune_modes_and_parameter_groups(dataset):
 
 def test_select_action_fast_then_slow_then_stop(dataset, tmp_path):
     log = tmp_path / "policy.jsonl"
-    policy, pre, post = make_small_policy(dataset, max_corrections=2, rollout_log=str(log))
+    policy, pre, post = make_small_policy(dataset, rollout_log=str(log), slow={"max_corrections": 2})
     obs0 = env_observation(dataset, [0, 1], attempt=0)
     a0 = policy.select_action(pre(obs0))
     assert a0.shape == (2, 9) and torch.isfinite(a0).all()
@@ -90,7 +95,8 @@ def test_select_action_fast_then_slow_then_stop(dataset, tmp_path):
         obs["observation.attempt.pose"] = post(a0)
         act = policy.select_action(pre(obs))
         assert torch.isfinite(act).all()
-    assert policy._episodes[0].corrections == 2 and policy._episodes[0].cause is not None
+    state = policy.episode_state(0)
+    assert state is not None and state.corrections == 2 and state.cause is not None
     act = policy.select_action(pre(env_observation(dataset, [0, 1], attempt=3)))
     assert torch.isnan(act).all()
     assert torch.equal(post(act), torch.zeros(2, 9))
@@ -101,7 +107,7 @@ def test_select_action_fast_then_slow_then_stop(dataset, tmp_path):
     )
     assert prompts.CORRECT in records[2].prompts and records[2].expert_calls
     policy.reset()
-    assert policy._episodes == {}
+    assert policy.episode_state(0) is None
 
 
 def test_fast_resample_samples_the_fast_prompt_within_the_budget(dataset, tmp_path):
@@ -109,10 +115,9 @@ def test_fast_resample_samples_the_fast_prompt_within_the_budget(dataset, tmp_pa
     log = tmp_path / "policy.jsonl"
     policy, pre, _ = make_small_policy(
         dataset,
-        slow_system="fast_resample",
-        max_corrections=2,
-        resample_temperature=5.0,
         rollout_log=str(log),
+        ablations={"slow_system": "fast_resample", "resample_temperature": 5.0},
+        slow={"max_corrections": 2},
     )
     policy.slow_system.detect = None  # type: ignore[method-assign]  (never asked)
     acts = [policy.select_action(pre(env_observation(dataset, [0], attempt=a))) for a in range(4)]
@@ -132,7 +137,7 @@ def test_detected_success_sends_the_stop_action(dataset):
 
 
 def test_save_load_round_trip_gives_identical_outputs(dataset, tmp_path):
-    policy, pre, _ = make_small_policy(dataset, ema_decay=0.9)
+    policy, pre, _ = make_small_policy(dataset, adapters={"ema_decay": 0.9})
     policy.train()
     opt = torch.optim.AdamW(policy.get_optim_params(), lr=1e-3)
     batch = pre(raw_batch(dataset, list(range(8))))
@@ -155,14 +160,14 @@ def test_save_load_round_trip_gives_identical_outputs(dataset, tmp_path):
     torch.testing.assert_close(policy.select_action(obs), loaded.select_action(obs))
     policy.eval()
     loaded.eval()
-    policy._rng.seed(0)
-    loaded._rng.seed(0)
+    policy.seed_family_sampling(0)
+    loaded.seed_family_sampling(0)
     with torch.no_grad():
         torch.testing.assert_close(policy.forward(batch)[0], loaded.forward(batch)[0])
 
 
 def test_ema_weights_are_used_for_inference(dataset):
-    policy, pre, _ = make_small_policy(dataset, ema_decay=0.5)
+    policy, pre, _ = make_small_policy(dataset, adapters={"ema_decay": 0.5})
     param = policy.get_optim_params()[0]
     policy.update()  # the first update copies
     with torch.no_grad():
@@ -190,7 +195,7 @@ def test_loaded_checkpoint_keeps_its_own_vocabulary(dataset, tmp_path, monkeypat
 
 
 def test_more_corrections_than_the_env_allows_is_an_error(dataset):
-    policy, pre, _ = make_small_policy(dataset, max_corrections=3)
+    policy, pre, _ = make_small_policy(dataset, slow={"max_corrections": 3})
     obs = env_observation(dataset, [0], attempt=0)
     obs["observation.attempt.max"] = torch.full((1, 1), 2.0)
     with pytest.raises(ValueError, match="max_corrections"):
@@ -221,12 +226,18 @@ def test_from_pretrained_from_a_hub_repo_fetches_the_tokenizer(dataset, tmp_path
 
 
 def test_soft_bin_targets_reduce_to_cross_entropy_when_narrow(dataset):
-    plain, pre, _ = make_small_policy(dataset, detect_weight=0, cause_weight=0, correct_weight=0)
+    plain, pre, _ = make_small_policy(
+        dataset, cofinetune={"detect_weight": 0, "cause_weight": 0, "correct_weight": 0}
+    )
     narrow, _, _ = make_small_policy(
-        dataset, detect_weight=0, cause_weight=0, correct_weight=0, bin_label_sigma=1e-3
+        dataset,
+        cofinetune={"detect_weight": 0, "cause_weight": 0, "correct_weight": 0},
+        ablations={"bin_label_sigma": 1e-3},
     )
     wide, _, _ = make_small_policy(
-        dataset, detect_weight=0, cause_weight=0, correct_weight=0, bin_label_sigma=2.0
+        dataset,
+        cofinetune={"detect_weight": 0, "cause_weight": 0, "correct_weight": 0},
+        ablations={"bin_label_sigma": 2.0},
     )
     batch = pre(raw_batch(dataset, [0, 1, 2]))
     with torch.no_grad():
@@ -237,7 +248,7 @@ def test_soft_bin_targets_reduce_to_cross_entropy_when_narrow(dataset):
 
 def test_select_action_with_ema_under_inference_mode(dataset):
     """lerobot-eval calls select_action inside torch.inference_mode()."""
-    policy, pre, _ = make_small_policy(dataset, ema_decay=0.99)
+    policy, pre, _ = make_small_policy(dataset, adapters={"ema_decay": 0.99})
     policy.update()
     obs = pre(env_observation(dataset, [0], attempt=0))
     with torch.inference_mode():

@@ -2,9 +2,10 @@ import numpy as np
 import pytest
 import torch
 
-from lerobot_scvla import keys, pose_text, prompts, schema
+from lerobot_scvla import keys, schema
 from lerobot_scvla import pose as pose_lib
 from lerobot_scvla.policy import processor_steps as steps
+from lerobot_scvla.policy.text import pose_text, prompts
 from tests.policy.conftest import env_observation, frame_indices, raw_batch
 
 

@@ -3,7 +3,7 @@ import inspect
 import numpy as np
 import pytest
 
-from lerobot_scvla import pose_text, prompts
+from lerobot_scvla.policy.text import pose_text, prompts
 from lerobot_scvla.schema import FailureCause
 
 

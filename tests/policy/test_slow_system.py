@@ -8,9 +8,9 @@ from lerobot_scvla.policy.slow_system import (
     EpisodeState,
     OracleGatedSlowSystem,
     PoseNormalizer,
+    SelfCorrection,
     SlowObservation,
-    SlowSystem,
-    slow_step,
+    SlowSettings,
 )
 from lerobot_scvla.schema import FailureCause
 from lerobot_scvla.testing import failed_pose, make_scene
@@ -29,9 +29,9 @@ def _obs(scene, executed, oracle_success=None, oracle_cause=None):
     )
 
 
-class Scripted(SlowSystem):
-    def __init__(self, done_after: int):
-        super().__init__()
+class Scripted(SelfCorrection):
+    def __init__(self, done_after: int, max_corrections: int = 3):
+        super().__init__(SlowSettings(max_corrections=max_corrections))
         self.calls: list[str] = []
         self.done_after = done_after
 
@@ -52,24 +52,24 @@ class Scripted(SlowSystem):
         return np.zeros(9)
 
 
-def test_slow_step_asks_cause_and_experts_once_then_corrects():
+def test_self_correction_asks_cause_and_experts_once_then_corrects():
     scene = make_scene(np.random.default_rng(0), 32)
     system, state = Scripted(done_after=2), EpisodeState()
     obs = _obs(scene, scene.pose)
-    assert slow_step(system, obs, state, max_corrections=3).pose is not None
-    assert slow_step(system, obs, state, max_corrections=3).pose is not None
-    decision = slow_step(system, obs, state, max_corrections=3)
+    assert system.step(obs, state).pose is not None
+    assert system.step(obs, state).pose is not None
+    decision = system.step(obs, state)
     assert decision.pose is None and decision.reason == "detected success"
     assert system.calls == ["detect", "cause", "experts", "correct", "detect", "correct", "detect"]
 
 
-def test_slow_step_stops_after_max_corrections():
+def test_self_correction_stops_after_max_corrections():
     scene = make_scene(np.random.default_rng(1), 32)
-    system, state = Scripted(done_after=99), EpisodeState()
+    system, state = Scripted(done_after=99, max_corrections=1), EpisodeState()
     obs = _obs(scene, scene.pose)
-    assert slow_step(system, obs, state, max_corrections=1).pose is not None
-    assert slow_step(system, obs, state, max_corrections=1).reason == "out of corrections"
-    assert slow_step(Scripted(99), obs, EpisodeState(), max_corrections=0).pose is None
+    assert system.step(obs, state).pose is not None
+    assert system.step(obs, state).reason == "out of corrections"
+    assert Scripted(99, max_corrections=0).step(obs, EpisodeState()).pose is None
 
 
 def test_depth_normals_match_the_plane():
@@ -128,15 +128,10 @@ def test_pose_normalizer_round_trip():
 class _Answers:
     """A prompt model that answers every prompt with a fixed answer and probability."""
 
-    def __init__(self, answer: str, probability: float, threshold: float = 0.5, selection: str = "adaptive"):
-        from types import SimpleNamespace
-
+    def __init__(self, answer: str, probability: float):
         self.answer, self.probability = answer, probability
-        self.config = SimpleNamespace(
-            detect_threshold=threshold, expert_selection=selection, constrained_decoding=True
-        )
 
-    def ask(self, family, text, images):
+    def ask(self, family, text, images, temperature=0.0):
         from lerobot_scvla.policy.decoding import DecodeResult
 
         return DecodeResult(self.answer, [self.answer], [], 1, 1, float(np.log(self.probability)))
@@ -163,7 +158,9 @@ def _imaged_obs(seed: int = 6):
 def test_detection_stops_only_above_the_threshold(answer, probability, threshold, done, p_yes):
     from lerobot_scvla.policy.slow_system import DETECT_SCORE, ModelSlowSystem
 
-    system = ModelSlowSystem(_Answers(answer, probability, threshold), RepeatExpert())
+    system = ModelSlowSystem(
+        _Answers(answer, probability), RepeatExpert(), SlowSettings(detect_threshold=threshold)
+    )
     scene, obs = _imaged_obs()
     system.begin()
     assert system.detect(obs, scene.pose) is done
@@ -186,7 +183,7 @@ def test_expert_selection_both_asks_every_expert(selection, asked):
     from lerobot_scvla.policy.slow_system import ModelSlowSystem
 
     expert = _CauseRecorder()
-    system = ModelSlowSystem(_Answers("no", 0.9, selection=selection), expert)
+    system = ModelSlowSystem(_Answers("no", 0.9), expert, SlowSettings(expert_selection=selection))
     scene, obs = _imaged_obs()
     system.experts(FailureCause.ROTATION, obs, scene.pose, 2)
     assert expert.asked == [asked]

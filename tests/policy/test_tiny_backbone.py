@@ -1,15 +1,15 @@
 import pytest
 import torch
 
-from lerobot_scvla import prompts
 from lerobot_scvla.policy.backbones.tiny import TinyBackbone
+from lerobot_scvla.policy.text import prompts
 from tests.policy.conftest import IMAGE_SIZE, small_config
 
 
 @pytest.fixture(scope="module")
 def backbone() -> TinyBackbone:
     torch.manual_seed(0)
-    model = TinyBackbone(small_config(vision_pretrained=False)).eval()
+    model = TinyBackbone(small_config(tiny={"vision_pretrained": False})).eval()
     assert model.change_projector is not None
     torch.nn.init.normal_(model.change_projector[-1].weight, std=0.5)  # as after training: not zero
     return model
@@ -21,7 +21,7 @@ def _images(seed: int) -> torch.Tensor:
 
 @torch.no_grad()
 def test_change_features_start_at_zero():
-    model = TinyBackbone(small_config(vision_pretrained=False)).eval()
+    model = TinyBackbone(small_config(tiny={"vision_pretrained": False})).eval()
     imgs, roles = [_images(0), _images(1)], [prompts.FRONT_IMAGE, prompts.END_STATE_IMAGE]
     torch.testing.assert_close(model.encode_images(imgs, roles, [(0, 1)]), model.encode_images(imgs, roles))
 
@@ -45,8 +45,8 @@ def test_prompts_with_both_images_pair_them_within_the_sample(backbone):
     ids = tok.encode("did it work")
     detect = lambda f, e: [(prompts.FRONT_IMAGE, _images(f)), (prompts.END_STATE_IMAGE, _images(e))]  # noqa: E731
     fast = [(prompts.FRONT_IMAGE, _images(5))]
-    batched = backbone._prefixes([fast, detect(0, 1), detect(2, 3)], [ids, ids, ids])
-    alone = [backbone._prefixes([sample], [ids])[0] for sample in (fast, detect(0, 1), detect(2, 3))]
+    batched = backbone.prefix_embeddings([fast, detect(0, 1), detect(2, 3)], [ids, ids, ids])
+    alone = [backbone.prefix_embeddings([sample], [ids])[0] for sample in (fast, detect(0, 1), detect(2, 3))]
     for x, y in zip(batched, alone, strict=True):
         torch.testing.assert_close(x, y, atol=1e-5, rtol=1e-5)
 

@@ -3,7 +3,7 @@ import string
 
 import numpy as np
 
-from lerobot_scvla import pose_text, prompts
+from lerobot_scvla.policy.text import pose_text, prompts
 from lerobot_scvla.policy.tokenizer import TOKENIZER_FILE, WordTokenizer, default_vocabulary
 
 # The default vocabulary's fingerprint. If it changes, old checkpoints still load their own saved vocabulary,

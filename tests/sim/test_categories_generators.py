@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from lerobot_scvla.categories import ALL_CATEGORIES
-from lerobot_scvla.prompts import TASK_VERB_STATES
+from lerobot_scvla.policy.text.prompts import TASK_VERB_STATES
 from lerobot_scvla.scenes import shape_in_split
 from lerobot_scvla.sim.objects import MIN_JOINT_RANGE, PROCEDURAL_CATEGORIES, get_generator, make_object
 

@@ -65,7 +65,7 @@ def test_agrees_with_physx(physics_world, category):
             if ph is None:
                 agree += hits.link[k] == NO_LINK
                 continue
-            names = [lk.name for lk in physics_world._links]
+            names = [lk.name for lk in physics_world.links]
             link = names.index(ph.component.entity.name) - 1
             agree += hits.link[k] == link and abs(hits.distance[k] - ph.distance) < 2e-3
         assert agree >= 0.98 * len(origins)

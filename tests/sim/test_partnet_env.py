@@ -28,7 +28,7 @@ def test_env_and_oracle_on_a_partnet_folder(tmp_path, render_device):
     wins = 0
     for i in range(4):
         env.reset(seed=i)
-        _, reward, terminated, _, info = env.step(oracle_pose(env._spec))
+        _, reward, terminated, _, info = env.step(oracle_pose(env.scene_spec))
         wins += info["is_success"]
         assert terminated == info["is_success"]
     assert wins >= 3

@@ -32,7 +32,7 @@ def test_load_sets_the_initial_state(physics_world):
     for i in range(3):
         spec = physics_world.load(SceneKey("StorageFurniture", "test", 0, i))
         np.testing.assert_allclose(physics_world.qpos, spec.qpos, atol=1e-6)
-        for k, link in enumerate(physics_world._links[1:]):  # links sit at their joint pose, not at the root
+        for k, link in enumerate(physics_world.links[1:]):  # links sit at their joint pose, not at the root
             rot, t = spec.part_pose_world(k)
             np.testing.assert_allclose(link.entity_pose.p, t, atol=1e-5)
 

@@ -59,7 +59,7 @@ def rollout_logs(tmp_path_factory, render_device) -> RolloutLogs:
     env_log, policy_log = folder / "env.jsonl", folder / "policy.jsonl"
     env = SapienArticulatedEnv(CATEGORY, image_size=SIZE, max_attempts=3, rollout_log=str(env_log))
     obs, _ = env.reset(seed=0)
-    good = oracle_pose(env._spec)
+    good = oracle_pose(env.scene_spec)
     bad = off_part(good)
     steps = [env.step(bad), env.step(good)]
     infos = [s[4] for s in steps]

@@ -15,15 +15,17 @@ class EvaluateStageConfig:
     Attributes:
         max_corrections: slow-system corrections per episode in the fast + slow run (the env then allows
             ``max_corrections + 1`` attempts); 0 = skip that run.
-        expert: the slow system's candidate generator (``--policy.expert``); ``auto`` = ``learned`` with the
+        expert: the slow system's candidate generator (``--policy.experts.name``); ``auto`` =
+            ``learned`` with the
             experts stage's position expert when that stage ran, else ``depth`` (the stand-in).
         expert_path: the learned experts' folder (default: the experts stage's).
         correct_with: ``candidate`` (the expert's candidate is sent as it is) or ``model`` (the correction
             prompt). At the demo's scale the correction prompt is undertrained and the candidate does better
             (docs/evaluation.md), hence the default.
         expert_selection: ``adaptive`` (the experts the diagnosed cause calls for) or ``both``
-            (``--policy.expert_selection``).
-        compare_both_experts: also run fast + slow with ``--policy.expert_selection=both`` (always ask the
+            (``--policy.ablations.expert_selection``).
+        compare_both_experts: also run fast + slow with ``--policy.ablations.expert_selection=both``
+            (always ask the
             position and the rotation experts), for the expert calls it costs and the success it buys.
         image_size: the env's image size (default: the build stage's).
     """
@@ -78,20 +80,22 @@ def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
         runs.append(("Experts (scvla_experts)", experts_args, fast, False))
     if "scvla" in train:
         ckpt = train["scvla"]["checkpoint"]
-        runs.append(("SC-VLA fast", [f"--policy.path={ckpt}", "--policy.max_corrections=0"], fast, False))
+        runs.append(
+            ("SC-VLA fast", [f"--policy.path={ckpt}", "--policy.slow.max_corrections=0"], fast, False)
+        )
         if cfg.max_corrections > 0:
             slow_env = EnvFlags(**{**fast.__dict__, "max_attempts": cfg.max_corrections + 1})
             slow_args = [
-                f"--policy.path={ckpt}", f"--policy.max_corrections={cfg.max_corrections}",
-                f"--policy.expert={expert}", f"--policy.correct_with={cfg.correct_with}",
-                *([f"--policy.expert_path={expert_path}"] if expert == "learned" else []),
+                f"--policy.path={ckpt}", f"--policy.slow.max_corrections={cfg.max_corrections}",
+                f"--policy.experts.name={expert}", f"--policy.ablations.correct_with={cfg.correct_with}",
+                *([f"--policy.experts.path={expert_path}"] if expert == "learned" else []),
             ]  # fmt: skip
             selections = [cfg.expert_selection]
             if cfg.compare_both_experts and cfg.expert_selection != "both":
                 selections.append("both")
             for selection in selections:
                 suffix = "" if selection == cfg.expert_selection else f" ({selection} experts)"
-                args = [*slow_args, f"--policy.expert_selection={selection}"]
+                args = [*slow_args, f"--policy.ablations.expert_selection={selection}"]
                 runs.append((f"SC-VLA fast+slow x{cfg.max_corrections}{suffix}", args, slow_env, True))
     results = []
     for name, policy_args, env, logged in runs:

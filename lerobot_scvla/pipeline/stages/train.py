@@ -21,7 +21,7 @@ class TrainStageConfig:
         batch_size: frames per step (all policies).
         constant_steps: steps of the constant-pose baseline (one 9-float parameter; converges fast).
         act_steps: steps of LeRobot's ACT on the same data (0 = skip ACT).
-        scvla_args: more ``--policy.*`` flags for SC-VLA, e.g. ``["--policy.lm_layers=2"]``.
+        scvla_args: more ``--policy.*`` flags for SC-VLA, e.g. ``["--policy.tiny.lm_layers=2"]``.
     """
 
     steps: int = 800

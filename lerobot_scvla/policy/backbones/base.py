@@ -33,7 +33,7 @@ class VLMBackbone(nn.Module, ABC):
 
     tokenizer: TextTokenizer
     default_finetune_mode: str = "full"
-    """What ``--policy.finetune_mode=auto`` means for this backbone."""
+    """What ``--policy.adapters.finetune_mode=auto`` means for this backbone."""
 
     @abstractmethod
     def answer_logits(

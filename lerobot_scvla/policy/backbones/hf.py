@@ -10,7 +10,7 @@ split into several tokens.
 
 A prompt is written in one of two formats (:data:`PROMPT_FORMATS`, recorded in :data:`HF_BACKBONE_FILE`):
 
-* ``chat_template`` (a model with a chat template, or ``--policy.hf_chat_template``): the model's own chat,
+* ``chat_template`` (a model with a chat template, or ``--policy.hf.chat_template``): the model's own chat,
   one user turn with the images (captioned when there are several) and the prompt text, rendered with the
   generation prompt; the answer ends with the chat's end-of-turn token (:func:`end_of_turn_id`).
 * ``processor`` (a model without a chat template, e.g. PaliGemma's checkpoints): the processor's own prompt
@@ -41,7 +41,6 @@ from typing import TYPE_CHECKING, Any, override
 import torch
 from torch import nn
 
-from lerobot_scvla import prompts
 from lerobot_scvla.policy.backbones.base import ImageList, VLMBackbone
 from lerobot_scvla.policy.backbones.hf_loading import load_hf_parts, resolve_dtype
 from lerobot_scvla.policy.backbones.hf_tokens import (
@@ -51,6 +50,7 @@ from lerobot_scvla.policy.backbones.hf_tokens import (
     has_chat_template,
     processor_image_token,
 )
+from lerobot_scvla.policy.text import prompts
 
 if TYPE_CHECKING:
     from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
@@ -134,14 +134,14 @@ class HFBackbone(VLMBackbone):
     def __init__(self, config: SCVLAConfig, assets_dir: Path | None = None):
         super().__init__()
         self.name = config.backbone
-        self.dtype = resolve_dtype(config.torch_dtype, config.device)
+        self.dtype = resolve_dtype(config.hf.torch_dtype, config.device)
         model, processor = load_hf_parts(
-            self.name, self.dtype, config.trust_remote_code, config.hf_revision or None
+            self.name, self.dtype, config.hf.trust_remote_code, config.hf.revision or None
         )
         self.model = model
         self.processor = processor
         self.model_type = str(getattr(model.config, "model_type", type(model).__name__))
-        self.chat_template = config.hf_chat_template or None
+        self.chat_template = config.hf.chat_template or None
         self.image_token = processor_image_token(processor)
         self.prompt_format = self._choose_prompt_format()
         self._answer_token_type = _ANSWER_TOKEN_TYPE.get(self.model_type, 0)
@@ -153,15 +153,18 @@ class HFBackbone(VLMBackbone):
         eos_id = end_of_turn_id(processor, self.chat_template, self.prompt_format == CHAT_TEMPLATE_FORMAT)
         self.tokenizer = HFTokenizer(processor.tokenizer, eos_id, logit_width)
         self.lora_modules: list[str] = []
-        if config.lora_rank > 0:
+        if config.adapters.rank > 0:
             self.lora_modules = self._inject_lora(config)
-        self.trainable_modules = self._find_modules(config.hf_trainable_modules)
-        if config.finetune_mode in ("auto", "adapters") and not (self.lora_modules or self.trainable_modules):
+        self.trainable_modules = self._find_modules(config.hf.trainable_modules)
+        if config.adapters.finetune_mode in ("auto", "adapters") and not (
+            self.lora_modules or self.trainable_modules
+        ):
             raise ValueError(
-                "An HF backbone's base is frozen: give it adapters (--policy.lora_rank > 0) or modules to "
-                "train (--policy.hf_trainable_modules), or train it all with --policy.finetune_mode=full."
+                "An HF backbone's base is frozen: give it adapters (--policy.adapters.rank > 0) or modules "
+                "to train (--policy.hf.trainable_modules), or train it all with "
+                "--policy.adapters.finetune_mode=full."
             )
-        if config.hf_gradient_checkpointing:
+        if config.hf.gradient_checkpointing:
             self.model.gradient_checkpointing_enable(gradient_checkpointing_kwargs={"use_reentrant": False})
         if assets_dir is not None and (Path(assets_dir) / HF_BACKBONE_FILE).is_file():
             self._check_against(Path(assets_dir) / HF_BACKBONE_FILE)
@@ -178,7 +181,7 @@ class HFBackbone(VLMBackbone):
             ValueError: if the processor has neither a chat template nor an image token.
         """
         if self.chat_template is not None:
-            fmt, why = CHAT_TEMPLATE_FORMAT, "the chat template of --policy.hf_chat_template"
+            fmt, why = CHAT_TEMPLATE_FORMAT, "the chat template of --policy.hf.chat_template"
         elif has_chat_template(self.processor):
             fmt, why = CHAT_TEMPLATE_FORMAT, "the model's chat template"
         elif self.image_token is not None:
@@ -191,7 +194,7 @@ class HFBackbone(VLMBackbone):
             raise ValueError(
                 f"{self.name!r} ({self.model_type}) has neither a chat template nor an image token in its "
                 f"processor ({type(self.processor).__name__}), so SC-VLA cannot place its images and prompt; "
-                "pass a chat template with --policy.hf_chat_template='<jinja template>' (docs/backbones.md)."
+                "pass a chat template with --policy.hf.chat_template='<jinja template>' (docs/backbones.md)."
             )
         logging.info("HF backbone %r (%s): prompt format %r (%s).", self.name, self.model_type, fmt, why)
         return fmt
@@ -227,7 +230,7 @@ class HFBackbone(VLMBackbone):
             if module is out_emb:
                 continue
             in_lm = self._in_language_model(name, prefix)
-            for entry in config.hf_lora_targets:
+            for entry in config.adapters.targets:
                 if set(entry) & _REGEX_CHARS or "." in entry:
                     hit = _matches(name, entry)  # a qualified name or a regex: anywhere in the model
                 elif entry == ALL_LINEAR:
@@ -241,14 +244,14 @@ class HFBackbone(VLMBackbone):
             where = f"under {prefix!r}" if prefix is not None else "(found by name: no get_decoder())"
             lm_linear = [n for n, _ in linear if self._in_language_model(n, prefix)]
             raise ValueError(
-                f"--policy.hf_lora_targets={list(config.hf_lora_targets)} match no linear layer of the "
+                f"--policy.adapters.targets={list(config.adapters.targets)} match no linear layer of the "
                 f"{self.model_type} language model {where}; its linear layers are named "
                 f"{sorted({n.rsplit('.', 1)[-1] for n in lm_linear})[:16]}."
             )
         lora = LoraConfig(
-            r=config.lora_rank,
-            lora_alpha=config.lora_alpha,
-            lora_dropout=config.lora_dropout,
+            r=config.adapters.rank,
+            lora_alpha=config.adapters.alpha,
+            lora_dropout=config.adapters.dropout,
             target_modules=targets,
             bias="none",
         )
@@ -265,7 +268,7 @@ class HFBackbone(VLMBackbone):
             hits = [n for n in names if _matches(n, entry)]
             if not hits:
                 raise ValueError(
-                    f"--policy.hf_trainable_modules entry {entry!r} matches no module of {self.name!r}; "
+                    f"--policy.hf.trainable_modules entry {entry!r} matches no module of {self.name!r}; "
                     f"top-level modules: {sorted({n.split('.')[0] for n in names})}, e.g. "
                     f"{[n for n in names if n.count('.') == 1][:12]}."
                 )
@@ -309,7 +312,7 @@ class HFBackbone(VLMBackbone):
             self._templates[roles] = (before, after)
         return self._templates[roles]
 
-    def _process(
+    def process_inputs(
         self, images: Sequence[ImageList], prompt_ids: Sequence[Sequence[int]]
     ) -> tuple[list[list[int]], dict[str, list[list[int]]], dict[str, torch.Tensor]]:
         """Runs the processor on whole prompts.
@@ -325,7 +328,7 @@ class HFBackbone(VLMBackbone):
         for sample, ids in zip(images, prompt_ids, strict=True):
             before, after = self._template(tuple(role for role, _ in sample))
             texts.append(before + self.tokenizer.decode(ids, skip_special=False) + after)
-        pics = [[_to_uint8(img) for _, img in sample] for sample in images]
+        pics = [[to_uint8(img) for _, img in sample] for sample in images]
         # A chat template writes its own special tokens; the processor format keeps the processor's defaults.
         special = {} if self.prompt_format == PROCESSOR_FORMAT else {"add_special_tokens": False}
         enc = self.processor(
@@ -354,7 +357,7 @@ class HFBackbone(VLMBackbone):
         prompt_ids: Sequence[Sequence[int]],
         answer_ids: Sequence[Sequence[int]],
     ) -> torch.Tensor:
-        ids, aligned, extras = self._process(images, prompt_ids)
+        ids, aligned, extras = self.process_inputs(images, prompt_ids)
         # Left padding: every answer ends at the last position, so the logits of the last `width`
         # positions hold every answer (logits_to_keep works for every causal LM head).
         rows = [p + list(a)[:-1] for p, a in zip(ids, answer_ids, strict=True)]
@@ -389,7 +392,7 @@ class HFBackbone(VLMBackbone):
 
     @override
     def start_session(self, images: ImageList, prompt_ids: Sequence[int]) -> _HFSession:
-        ids, aligned, extras = self._process([images], [prompt_ids])
+        ids, aligned, extras = self.process_inputs([images], [prompt_ids])
         device = self.device
         inputs = {"input_ids": torch.as_tensor(ids, dtype=torch.long, device=device)}
         inputs["attention_mask"] = torch.ones_like(inputs["input_ids"])
@@ -468,7 +471,7 @@ class HFBackbone(VLMBackbone):
         if saved.get("prompt_format", now["prompt_format"]) != now["prompt_format"]:
             logging.warning(
                 "The checkpoint %s was trained with the %r prompt format, %r uses %r now "
-                "(--policy.hf_chat_template or the base's chat template changed).",
+                "(--policy.hf.chat_template or the base's chat template changed).",
                 path.parent,
                 saved["prompt_format"],
                 self.name,
@@ -481,6 +484,6 @@ class HFBackbone(VLMBackbone):
         path.write_text(json.dumps(self.describe(), indent=1), encoding="utf-8")
 
 
-def _to_uint8(image: torch.Tensor) -> torch.Tensor:
+def to_uint8(image: torch.Tensor) -> torch.Tensor:
     """A ``(3, H, W)`` image in [0, 1] as uint8 (every image processor takes it without rescaling doubts)."""
     return (image.detach().float().clamp(0, 1) * 255).round().to(torch.uint8).cpu()

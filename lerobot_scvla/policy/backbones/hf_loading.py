@@ -1,7 +1,7 @@
 """Loading a Hugging Face image-text-to-text model and its processor by Hub id or local folder.
 
 :func:`load_hf_parts` is what :class:`~lerobot_scvla.policy.backbones.hf.HFBackbone` loads its base with;
-:func:`resolve_dtype` picks the base weights' dtype for ``--policy.torch_dtype``.
+:func:`resolve_dtype` picks the base weights' dtype for ``--policy.hf.torch_dtype``.
 """
 
 from __future__ import annotations
@@ -12,7 +12,7 @@ from typing import Any
 import torch
 from torch import nn
 
-from lerobot_scvla.policy.configuration_scvla import TORCH_DTYPES
+from lerobot_scvla.policy.configuration_blocks import TORCH_DTYPES
 
 
 class ModelNotFoundError(ValueError):
@@ -20,7 +20,7 @@ class ModelNotFoundError(ValueError):
 
 
 def resolve_dtype(name: str, device: str | None) -> torch.dtype:
-    """The base weights' dtype for ``--policy.torch_dtype`` on ``device``.
+    """The base weights' dtype for ``--policy.hf.torch_dtype`` on ``device``.
 
     ``auto``: ``bfloat16`` on a CUDA GPU that supports it, ``float16`` on an older CUDA GPU, ``float32``
     elsewhere (CPU, MPS).

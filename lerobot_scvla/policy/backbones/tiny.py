@@ -24,10 +24,10 @@ from typing import TYPE_CHECKING, override
 import torch
 from torch import nn
 
-from lerobot_scvla import prompts
 from lerobot_scvla.policy.backbones.base import ImageList, VLMBackbone
 from lerobot_scvla.policy.backbones.efficientnet import Lite0Encoder
 from lerobot_scvla.policy.lora import inject_lora, lora_parameters
+from lerobot_scvla.policy.text import prompts
 from lerobot_scvla.policy.tokenizer import WordTokenizer
 
 if TYPE_CHECKING:
@@ -60,13 +60,13 @@ def build_language_model(config: SCVLAConfig, vocab_size: int, tokenizer: WordTo
 
     lm_config = LlamaConfig(
         vocab_size=vocab_size,
-        hidden_size=config.lm_hidden_size,
-        intermediate_size=config.lm_intermediate_size,
-        num_hidden_layers=config.lm_layers,
-        num_attention_heads=config.lm_heads,
-        num_key_value_heads=config.lm_kv_heads,
-        max_position_embeddings=config.max_seq_len,
-        attention_dropout=config.lm_dropout,
+        hidden_size=config.tiny.lm_hidden_size,
+        intermediate_size=config.tiny.lm_intermediate_size,
+        num_hidden_layers=config.tiny.lm_layers,
+        num_attention_heads=config.tiny.lm_heads,
+        num_key_value_heads=config.tiny.lm_kv_heads,
+        max_position_embeddings=config.tiny.max_seq_len,
+        attention_dropout=config.tiny.lm_dropout,
         rms_norm_eps=1e-5,
         tie_word_embeddings=False,
         pad_token_id=tokenizer.pad_id,
@@ -113,12 +113,12 @@ class TinyBackbone(VLMBackbone):
     def __init__(self, config: SCVLAConfig, tokenizer: WordTokenizer | None = None):
         super().__init__()
         self.tokenizer = tokenizer or WordTokenizer.default()
-        width = config.lm_hidden_size
+        width = config.tiny.lm_hidden_size
         self.vision = Lite0Encoder(
-            pretrained=config.vision_pretrained,
-            trainable_stages=config.vision_trainable_stages,
-            grid=config.image_grid,
-            fine=config.vision_fine_features,
+            pretrained=config.tiny.vision_pretrained,
+            trainable_stages=config.tiny.vision_trainable_stages,
+            grid=config.tiny.image_grid,
+            fine=config.tiny.vision_fine_features,
         )
         self._trainable_vision = [p for p in self.vision.parameters() if p.requires_grad]
         self.projector = nn.Sequential(
@@ -128,10 +128,10 @@ class TinyBackbone(VLMBackbone):
             nn.Linear(width, width),
         )
         # Start with a clear "where": 2-D sine-cosine positions, at the scale of the projected features.
-        self.image_positions = nn.Parameter(POSITION_SCALE * sincos_2d(config.image_grid, width))
+        self.image_positions = nn.Parameter(POSITION_SCALE * sincos_2d(config.tiny.image_grid, width))
         self.image_roles = nn.Parameter(torch.randn(len(IMAGE_ROLES), width) * POSITION_SCALE)
         self.change_projector: nn.Module | None = None
-        if config.vision_change_features:
+        if config.tiny.vision_change_features:
             self.change_projector = nn.Sequential(
                 nn.Linear(self.vision.out_channels, width), nn.GELU(), nn.Linear(width, width)
             )
@@ -139,11 +139,15 @@ class TinyBackbone(VLMBackbone):
             nn.init.zeros_(self.change_projector[-1].bias)
         self.lm = build_language_model(config, self.tokenizer.vocab_size, self.tokenizer)
         self.adapter_names: list[str] = []
-        if config.lora_rank > 0:
+        if config.adapters.rank > 0:
             self.adapter_names = inject_lora(
-                self.lm.model, config.lora_targets, config.lora_rank, config.lora_alpha, config.lora_dropout
+                self.lm.model,
+                config.adapters.targets,
+                config.adapters.rank,
+                config.adapters.alpha,
+                config.adapters.dropout,
             )
-        self.max_seq_len = config.max_seq_len
+        self.max_seq_len = config.tiny.max_seq_len
 
     @property
     def device(self) -> torch.device:
@@ -181,9 +185,10 @@ class TinyBackbone(VLMBackbone):
             tokens = tokens.index_add(0, after, delta.to(tokens.dtype))
         return tokens
 
-    def _prefixes(
+    def prefix_embeddings(
         self, images: Sequence[ImageList], prompt_ids: Sequence[Sequence[int]]
     ) -> list[torch.Tensor]:
+        """Each sample's prefix embeddings (image tokens, then prompt tokens), encoded as one batch."""
         flat = [img for sample in images for _, img in sample]
         roles = [role for sample in images for role, _ in sample]
         changes, k = [], 0
@@ -215,7 +220,7 @@ class TinyBackbone(VLMBackbone):
         prompt_ids: Sequence[Sequence[int]],
         answer_ids: Sequence[Sequence[int]],
     ) -> torch.Tensor:
-        prefixes = self._prefixes(images, prompt_ids)
+        prefixes = self.prefix_embeddings(images, prompt_ids)
         seqs, starts = [], []
         for prefix, ans in zip(prefixes, answer_ids, strict=True):
             # The last answer token is only a target: it is never fed.
@@ -238,7 +243,7 @@ class TinyBackbone(VLMBackbone):
 
     @override
     def start_session(self, images: ImageList, prompt_ids: Sequence[int]) -> _TinySession:
-        prefix = self._prefixes([images], [prompt_ids])[0]
+        prefix = self.prefix_embeddings([images], [prompt_ids])[0]
         return _TinySession(self, prefix)
 
     @override

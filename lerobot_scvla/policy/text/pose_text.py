@@ -21,8 +21,8 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from lerobot_scvla.policy.text.grammar import AnswerGrammar, AnswerParseError, Literal, Slot
 from lerobot_scvla.pose import POSE_DIM, POSE_NAMES
-from lerobot_scvla.text_grammar import AnswerGrammar, AnswerParseError, Literal, Slot
 
 NUM_BINS = 100
 BIN_MIN = -49

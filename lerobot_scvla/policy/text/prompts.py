@@ -4,7 +4,7 @@ Four prompt families share one model; each sees only its own inputs (function ar
 :data:`FAMILY_IMAGES`):
 
 * ``fast`` — the task and the front image: ``"Predict the contact point and orientation for [task]."``
-  Answer: the paper's pose sentence (:mod:`lerobot_scvla.pose_text`).
+  Answer: the paper's pose sentence (:mod:`lerobot_scvla.policy.text.pose_text`).
 * ``detect`` — the task, the front and end-state images and the executed pose in words:
   ``"... Is the drawer open? Please answer yes or no."`` Answer: ``yes`` / ``no``.
 * ``cause`` — the same inputs as ``detect``, asked after a failure. Answer: ``position`` / ``rotation`` /
@@ -14,8 +14,8 @@ Four prompt families share one model; each sees only its own inputs (function ar
 
 Poses are quoted as bins (``pose_text.quantize`` of values normalized with the *action* statistics), so a
 number means the same in a prompt and in an answer. Answers are slot values of an
-:class:`~lerobot_scvla.text_grammar.AnswerGrammar`: backbones tokenize them piece by piece and decoding forces
-the literal pieces.
+:class:`~lerobot_scvla.policy.text.grammar.AnswerGrammar`: backbones tokenize them piece by piece and
+decoding forces the literal pieces.
 """
 
 from __future__ import annotations
@@ -26,9 +26,9 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import NDArray
 
-from lerobot_scvla import pose_text
+from lerobot_scvla.policy.text import pose_text
+from lerobot_scvla.policy.text.grammar import AnswerGrammar, choice_grammar
 from lerobot_scvla.schema import ANSWERED_CAUSES, FailureCause
-from lerobot_scvla.text_grammar import AnswerGrammar, choice_grammar
 
 FAST = "fast"
 DETECT = "detect"
