@@ -54,11 +54,18 @@ def make_world(cfg: BuildDatasetConfig) -> Any:
 
 
 def _init_worker(cfg: BuildDatasetConfig, progress: Any) -> None:
-    """Worker initializer: one warmed-up render world per process, and the progress queue."""
+    """Worker initializer: one warmed-up render world per process, and the progress queue.
+
+    It never raises (an initializer that raises breaks the whole pool with ``BrokenProcessPool``): a failed
+    warm-up is kept and raised, with its message, by the worker's first shard.
+    """
     logging.basicConfig(level=logging.WARNING)
     _WORKER["parent"] = os.getppid()
-    _WORKER["world"] = make_world(cfg)
     _WORKER["progress"] = progress
+    try:
+        _WORKER["world"] = make_world(cfg)
+    except Exception as exc:  # noqa: BLE001 - reported by _worker_build
+        _WORKER["error"] = f"{type(exc).__name__}: {exc}"
 
 
 def _worker_progress(n: int) -> None:
@@ -69,6 +76,8 @@ def _worker_progress(n: int) -> None:
 
 
 def _worker_build(cfg: BuildDatasetConfig, shard: int, work_dir: str) -> dict[str, Any]:
+    if "world" not in _WORKER:
+        raise RuntimeError(f"the worker's render world could not start: {_WORKER.get('error')}")
     record = build_shard(cfg, shard, Path(work_dir), _WORKER["world"], on_sample=_worker_progress)
     return record.to_dict()
 
@@ -240,6 +249,7 @@ def _sort_stats(root: Path) -> None:
 def build_record(cfg: BuildDatasetConfig, manifest: Manifest) -> dict[str, Any]:
     """The deterministic build record stored in ``meta/scvla_build.json``."""
     from lerobot_scvla.schema import CandidateSource
+    from lerobot_scvla.sim.sources import skipped_objects
 
     stats = manifest.total_stats()
     executed = stats.get("candidates_executed", 0)
@@ -253,6 +263,8 @@ def build_record(cfg: BuildDatasetConfig, manifest: Manifest) -> dict[str, Any]:
         "executed_candidate_success_rate": (stats.get("candidates_succeeded", 0) / executed)
         if executed
         else None,
+        # PartNet-Mobility objects that could not be used (model id -> reason); they were skipped.
+        "skipped_objects": skipped_objects(cfg.assets),
     }
 
 
@@ -293,6 +305,7 @@ def build_dataset(cfg: BuildDatasetConfig, on_sample: Callable[[int], None] | No
                 "Choose another --root / --repo_id, or pass --overwrite=true to replace it."
             )
     t0 = time.perf_counter()
+    _report_skipped(cfg)
     manifest = Manifest.open(work, cfg.generation_params(), cfg.params_hash(), discard=cfg.overwrite)
     todo = [s for s in range(cfg.num_shards) if not manifest.is_done(s)]
     done_samples = sum(r.samples[1] - r.samples[0] for r in manifest.shards.values())
@@ -313,6 +326,20 @@ def build_dataset(cfg: BuildDatasetConfig, on_sample: Callable[[int], None] | No
     logger.info("Built %s (%d samples) in %.1f s.", root, cfg.num_samples, time.perf_counter() - t0)
     _maybe_push(cfg, root)
     return root
+
+
+def _report_skipped(cfg: BuildDatasetConfig) -> None:
+    """Loads the build's objects here once (so the workers read them from the cache) and logs the skips."""
+    from lerobot_scvla.sim.sources import skipped_objects
+
+    cfg.build_categories  # noqa: B018 - loads every category's objects of the split, skipping unusable ones
+    skipped = skipped_objects(cfg.assets)
+    if skipped:
+        logger.warning(
+            "Skipping %d PartNet-Mobility object(s) that cannot be used: %s.",
+            len(skipped),
+            "; ".join(f"{k} ({v})" for k, v in skipped.items()),
+        )
 
 
 def _maybe_push(cfg: BuildDatasetConfig, root: Path) -> None:

@@ -195,7 +195,7 @@ class BuildDatasetConfig(SceneFlags):
         """
         from lerobot_scvla.sim.sources import categories_with_assets
 
-        available = categories_with_assets(self.assets)
+        available = categories_with_assets(self.assets, self.split)
         what = "procedural generator" if self.assets == PROCEDURAL else f"object in {self.assets}"
         wanted = self.categories
         have = [c for c in wanted if c in available]
@@ -247,6 +247,7 @@ class BuildDatasetConfig(SceneFlags):
             "categories": self.build_categories,
             "split": self.split,
             "assets": self.assets,
+            **({"split_file": self.split_file} if self.split_file else {}),
             "seed": self.seed,
             "num_success": self.num_success,
             "num_failure": self.num_failure,

@@ -13,6 +13,7 @@ scenes) and ``seed`` salts it.
 from __future__ import annotations
 
 import hashlib
+import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -22,6 +23,8 @@ from lerobot_scvla.categories import resolve_task
 
 SPLITS = ("train", "test", "test_b")
 PROCEDURAL = "procedural"
+SPLIT_FILE_ENV = "LEROBOT_SCVLA_PARTNET_SPLIT_FILE"
+"""Where the ``split_file`` flag is handed to the PartNet-Mobility loader (and to spawned workers)."""
 
 
 @dataclass
@@ -34,12 +37,17 @@ class SceneFlags:
         split: ``train`` | ``test`` | ``test_b``.
         assets: ``procedural`` (built-in parametric objects) or a folder of PartNet-Mobility objects.
         seed: salts every scene's random draw; scene ``i`` depends on (category, split, seed, i) alone.
+        split_file: with a PartNet-Mobility folder, the objects of each split: a text file of model ids (one
+            per line, Where2Act's ``stats/*.txt``) listing the ``split`` flag's objects, or a JSON file
+            ``{"train": [ids], "test": [ids]}``. Empty: the default split (docs/partnet.md). Setting it sets
+            ``LEROBOT_SCVLA_PARTNET_SPLIT_FILE`` for this process and its workers.
     """
 
     task: str = "seen"
     split: str = "test"
     assets: str = PROCEDURAL
     seed: int = 0
+    split_file: str = ""
 
     def __post_init__(self) -> None:
         self.validate_scene_flags()
@@ -54,6 +62,13 @@ class SceneFlags:
                 f"assets={self.assets!r} is neither 'procedural' nor an existing folder of "
                 "PartNet-Mobility objects."
             )
+        if self.split_file:
+            path = Path(self.split_file).expanduser()
+            if not path.is_file():
+                raise ValueError(f"split_file={self.split_file!r} is not a file.")
+            if self.assets == PROCEDURAL:
+                raise ValueError("split_file lists PartNet-Mobility objects: pass --assets=<folder> with it.")
+            os.environ[SPLIT_FILE_ENV] = str(path.resolve())
 
     @property
     def categories(self) -> list[str]:

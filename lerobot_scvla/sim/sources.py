@@ -23,12 +23,26 @@ def object_source(assets: str) -> ObjectSource:
     return PartNetSource(assets)
 
 
-def categories_with_assets(assets: str) -> list[str]:
+def categories_with_assets(assets: str, split: str | None = None) -> list[str]:
     """The categories scenes can be built for: all procedural ones, or those a PartNet-Mobility folder has.
 
     ``assets`` is a scene flag's value (``procedural`` or a folder); the env and the builders both use this.
+    With a ``split``, a folder's categories without a usable object in it are left out (one warning line
+    each).
     """
-    return object_source(assets).categories()
+    source = object_source(assets)
+    if split is None or assets == PROCEDURAL:
+        return source.categories()
+    return source.categories(split)  # type: ignore[call-arg]
 
 
-__all__ = ["ObjectSource", "categories_with_assets", "object_source"]
+def skipped_objects(assets: str) -> dict[str, str]:
+    """``model id -> reason`` of the PartNet-Mobility objects skipped so far (empty for procedural assets)."""
+    if assets == PROCEDURAL:
+        return {}
+    from lerobot_scvla.sim.partnet.index import skipped_objects as skipped
+
+    return skipped(assets)
+
+
+__all__ = ["ObjectSource", "categories_with_assets", "object_source", "skipped_objects"]

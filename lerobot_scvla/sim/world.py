@@ -28,7 +28,7 @@ from lerobot_scvla.pose import angle_deg, camera_to_world, is_stop, orthonormali
 from lerobot_scvla.scenes import PROCEDURAL, SceneKey
 from lerobot_scvla.sim.geometry import BASE_LINK, NO_LINK
 from lerobot_scvla.sim.objects import Box, Cylinder, Primitive
-from lerobot_scvla.sim.objects.mesh import Mesh, unit_cylinder_obj
+from lerobot_scvla.sim.objects.mesh import SHARED_VISUAL, Mesh, unit_cylinder_obj
 from lerobot_scvla.sim.rotations import frame_with_x, quat_from_matrix
 from lerobot_scvla.sim.spec import FAR, FOVY_DEG, NEAR, SceneSpec, make_scene_spec
 from lerobot_scvla.sim.suction import SuctionConfig
@@ -203,7 +203,7 @@ class SapienWorld:
                 builder.add_cylinder_visual(pose, prim.radius, prim.half_length, list(prim.colour))
         elif isinstance(prim, Mesh):
             builder.add_convex_collision_from_file(prim.collision_file(), sapien.Pose(), density=_DENSITY)
-            if self.render_enabled:
+            if self.render_enabled and prim.visual_file != SHARED_VISUAL:
                 if prim.visual_file is not None:
                     t = prim.visual_transform
                     scale = float(np.cbrt(np.linalg.det(t[:3, :3])))

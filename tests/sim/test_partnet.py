@@ -303,25 +303,51 @@ def test_no_usable_base_mesh_is_an_error(tmp_path):
         load_partnet_object(folder)
 
 
-def test_drifting_part_is_excluded(tmp_path, physics_world):
+def test_a_part_inside_the_base_is_kept_as_sapien_simulates_it(tmp_path, physics_world):
+    """Collisions between a link and its parent are off (SAPIEN's URDF loader): a drawer sunk into the
+    base is not pushed out, so it stays a target, and the oracle opens it."""
     folder = write_cabinet(tmp_path / "7004", drifting_drawer=True)
-    with pytest.warns(
-        PartNetWarning, match=r"link_1 is not a target: it drifts by .* interpenetrates the base"
-    ):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", PartNetWarning)
         obj = load_partnet_object(folder)
-    assert [p.name for p in obj.description.parts] == ["link_0"]
-    assert "drifts" in obj.excluded["link_1"]
-    # The drawer stays, fixed, with the base; the door is still opened by the oracle.
+    assert {p.name for p in obj.description.parts} == {"link_0", "link_1"}
     split = "test" if shape_in_split("StorageFurniture", 7004, "test") else "train"
-    for i in range(4):
+    wins = {"link_0": [], "link_1": []}
+    for i in range(8):
         spec = physics_world.load(SceneKey("StorageFurniture", split, 0, i), assets=str(tmp_path))
-        assert spec.target_part.name == "link_0"
-        assert physics_world.execute(oracle_pose(spec)).success
+        wins[spec.target_part.name].append(physics_world.execute(oracle_pose(spec)).success)
+    assert all(wins["link_0"]) and all(wins["link_1"]) and wins["link_0"] and wins["link_1"]
+
+
+def test_drift_checks_parts_against_each_other_and_the_base_only_when_asked():
+    from lerobot_scvla.sim.objects.mesh import Mesh
+    from lerobot_scvla.sim.partnet.drift import DRIFT_TOLERANCE, RestingPart, drift
+
+    def box(lo, hi):
+        return Mesh.from_points(
+            np.array([[x, y, z] for x in (lo[0], hi[0]) for y in (lo[1], hi[1]) for z in (lo[2], hi[2])])
+        )
+
+    base = [box((-0.5, -0.5, -0.5), (0.5, 0.5, 0.5))]
+    inside = RestingPart(
+        [box((0.3, -0.2, -0.2), (0.6, 0.2, 0.2))], "prismatic", np.array([1.0, 0, 0]), np.zeros(3), 0.5
+    )
+    far = RestingPart(
+        [box((0.0, 2.0, 0.0), (0.2, 2.2, 0.2))], "prismatic", np.array([1.0, 0, 0]), np.zeros(3), 0.5
+    )
+    assert max(drift(base, [inside, far])) <= DRIFT_TOLERANCE  # the base is the parts' parent
+    assert drift(base, [inside, far], parent_collisions=True)[0] > DRIFT_TOLERANCE
+    twin = RestingPart(
+        [box((0.35, -0.1, -0.1), (0.55, 0.1, 0.1))], "prismatic", np.array([0, 0, 1.0]), np.zeros(3), 0.5
+    )
+    moved = drift(base, [inside, twin, far])
+    assert moved[0] > DRIFT_TOLERANCE and moved[1] > DRIFT_TOLERANCE and moved[2] <= DRIFT_TOLERANCE
 
 
 def test_no_target_left_is_an_error(tmp_path):
-    folder = write_cabinet(tmp_path / "7005", door=False, drifting_drawer=True)
-    with pytest.warns(PartNetWarning), pytest.raises(PartNetError, match="no pull-actuatable part is left"):
+    folder = write_cabinet(tmp_path / "7005", door=False)
+    (folder / "semantics.txt").write_text("link_2 static cabinet_frame\nlink_1 slider button\n")
+    with pytest.raises(PartNetError, match=r"no pull-actuatable part is left \(link_1: a push button"):
         load_partnet_object(folder)
 
 
@@ -397,3 +423,19 @@ def test_very_many_links_keep_the_largest_targets(tmp_path):
     assert sum("more than 16 targets" in r for r in obj.excluded.values()) == 4
     # The knobs turn about their own axis: frozen into their drawers, noted but not warned about.
     assert all("continuous joint" in obj.excluded[f"knob_{k}"] for k in range(20))
+
+
+def test_coacd_collisions_are_opt_in_and_cached(tmp_path):
+    pytest.importorskip("coacd")
+    from lerobot_scvla.sim.partnet.cache import partnet_cache_dir
+
+    folder = write_cabinet(tmp_path / "7008")
+    hull = load_partnet_object(folder)
+    assert hull.description.attributes["collision"] == "hull"
+    before = set(partnet_cache_dir("coacd").iterdir())
+    obj = load_partnet_object(folder, collision="coacd", use_disk_cache=False)
+    made = set(partnet_cache_dir("coacd").iterdir()) - before
+    assert made and obj.description.attributes["collision"] == "coacd"
+    assert {p.name for p in obj.description.parts} == {"link_0", "link_1"}
+    with pytest.raises(PartNetError, match="collision='fancy'"):
+        load_partnet_object(folder, collision="fancy")

@@ -33,8 +33,13 @@ def test_partnet_folder_is_a_source(tmp_path):
     (shape_id,) = src.shape_ids("StorageFurniture", "test")
     obj = src.make("StorageFurniture", shape_id)
     assert obj.shape_id == shape_id and obj.attributes["source"] == "partnet"
-    with pytest.raises(PartNetError, match="none of the 1 StorageFurniture objects"):
-        src.shape_ids("StorageFurniture", "train")
+    # A seen category's single object is in both splits (there is no held-out shape to test on).
+    assert src.shape_ids("StorageFurniture", "train") == [shape_id]
+    # An unseen category's objects are all test: its train split is empty, and the error names the flags.
+    write_cabinet(tmp_path / "5001", category="Table")
+    with pytest.raises(PartNetError, match=r"no usable Table object .* in the 'train' split .*--split_file"):
+        src.shape_ids("Table", "train")
+    assert categories_with_assets(str(tmp_path), "train") == ["StorageFurniture"]
 
 
 def test_rotation_helpers():

@@ -24,6 +24,9 @@ from numpy.typing import NDArray
 
 from lerobot_scvla.sim.objects.base import Colour
 
+SHARED_VISUAL = ""
+"""A :class:`Mesh`'s ``visual_file`` when another mesh renders the file it came from (one piece of a convex
+decomposition): the world renders nothing for it."""
 CYLINDER_SEGMENTS = 90
 """Segments of the collision cylinder: PhysX keeps all 180 vertices (120 segments are cooked down to ~68)."""
 
@@ -110,17 +113,18 @@ def hull_planes(vertices: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDA
         raise ValueError(f"Degenerate (flat or collinear) point set: {str(exc).splitlines()[0]}") from exc
     eq = hull.equations  # n·x + c <= 0 inside
     planes = np.concatenate([eq[:, :3], -eq[:, 3:]], axis=1)
-    keep: list[NDArray[np.float64]] = []
-    for p in planes:
-        if not any(np.allclose(p, q, atol=1e-7) for q in keep):
-            keep.append(p)
+    # Coplanar facets (qhull triangulates a flat face) share one plane: keep the first of each (vectorized;
+    # a pairwise comparison is quadratic and takes minutes on a hull of thousands of facets).
+    scale = max(float(np.abs(v).max()), 1e-12)
+    keys = np.round(planes / np.array([1.0, 1.0, 1.0, scale]), 7)
+    _, first = np.unique(keys, axis=0, return_index=True)
+    keep = planes[np.sort(first)]
     tris = hull.simplices.copy()
     # Orient triangles outwards.
-    for i, (a, b, c) in enumerate(tris):
-        n = np.cross(v[b] - v[a], v[c] - v[a])
-        if n @ eq[i, :3] < 0:
-            tris[i] = (a, c, b)
-    return np.asarray(keep), tris
+    n = np.cross(v[tris[:, 1]] - v[tris[:, 0]], v[tris[:, 2]] - v[tris[:, 0]])
+    flip = np.einsum("ij,ij->i", n, eq[:, :3]) < 0
+    tris[flip] = tris[flip][:, [0, 2, 1]]
+    return keep, tris
 
 
 @dataclass(frozen=True, eq=False)
@@ -132,7 +136,8 @@ class Mesh:
         triangles: ``(F, 3)`` hull triangles (outward).
         planes: ``(P, 4)`` half-spaces ``n·x <= d`` (unit outward ``n``) whose intersection is the hull.
         colour: RGB used when there is no visual file.
-        visual_file: a mesh file rendered for this hull (``None``: render the hull itself).
+        visual_file: a mesh file rendered for this hull (``None``: render the hull itself;
+            :data:`SHARED_VISUAL`: another mesh renders it).
         visual_transform: ``(4, 4)`` similarity from ``visual_file``'s coordinates to the part frame.
         source: where it came from (a file name), for messages.
     """

@@ -1,9 +1,12 @@
-"""The at-rest check: whether a part stays put against the base, with contacts on (PhysX, CPU).
+"""The at-rest check: whether a part stays put with contacts on, as SAPIEN simulates it (PhysX, CPU).
 
-Each part is stepped at rest against the base with contacts on (no gravity, no drive, joint free both ways)
-for :data:`DRIFT_STEPS`; the loader excludes a part that moves by more than :data:`DRIFT_TOLERANCE`, or whose
-first contacts with the base are deeper than that (it interpenetrates the base at rest). :func:`as_cooked`
-reads hulls back from PhysX's cooking first (it simplifies big hulls).
+SAPIEN's URDF loader turns off the collisions between a link and its parent: a door that touches (or, in the
+meshes, slightly overlaps) its frame is not pushed by it. Every part here hangs off the base, so a part is
+checked against the other parts only: each is stepped at rest with contacts on (no gravity, no drive, joint
+free both ways) for :data:`DRIFT_STEPS`; the loader excludes a part that moves by more than
+:data:`DRIFT_TOLERANCE`, or whose first contacts with another part are deeper than that (the two
+interpenetrate at rest). ``parent_collisions=True`` also checks against the base (stricter than SAPIEN).
+:func:`as_cooked` reads hulls back from PhysX's cooking first (it simplifies big hulls).
 
 Both run in one physics-only SAPIEN Scene of this module, created on first use (SAPIEN is imported lazily).
 """
@@ -24,8 +27,8 @@ from lerobot_scvla.sim.suction import DEFAULT_SUCTION
 DRIFT_STEPS = 125
 """Physics steps (at the world's 250 Hz: 0.5 s) a part is left at rest to see whether it drifts."""
 DRIFT_TOLERANCE = 0.02
-"""A part that moves by more than this at rest (m or rad), or starts deeper than this inside the base (m),
-normalized object, is excluded as a target."""
+"""A part that moves by more than this at rest (m or rad), or starts deeper than this inside what it collides
+with (m), normalized object, is excluded as a target."""
 
 _CHECK_SCENE = None
 
@@ -86,19 +89,21 @@ def as_cooked(meshes: list[Mesh]) -> list[Mesh]:
     return out
 
 
-def drift(base: list[Mesh], parts: Sequence[RestingPart]) -> list[float]:
-    """Each part's largest joint motion when left at rest against the base with contacts (no gravity).
+def drift(base: list[Mesh], parts: Sequence[RestingPart], parent_collisions: bool = False) -> list[float]:
+    """Each part's largest joint motion when left at rest with contacts (no gravity).
 
-    A part's value is also at least the depth of its first contacts with the base.
+    Parts collide with each other (each is its own articulation, as if with the others fixed), and with the
+    base only with ``parent_collisions``. A part's value is also at least the depth of its first contacts.
     """
-    if not parts:
-        return []
+    if len(parts) < 2 and not parent_collisions:
+        return [0.0] * len(parts)
     import sapien
 
     scene = _check_scene()
 
     ab = scene.create_actor_builder()
-    ab.collision_groups = [1, 2, 0, 0]  # the base touches parts (group 2), parts do not touch each other
+    # Parts are in group 2 and touch group 2 (each other); the base (group 1) touches them only when asked.
+    ab.collision_groups = [1, 2 if parent_collisions else 0, 0, 0]
     for m in base:
         ab.add_convex_collision_from_file(m.collision_file(), sapien.Pose(), density=200.0)
     static = ab.build_static(name="drift_base")
@@ -109,7 +114,7 @@ def drift(base: list[Mesh], parts: Sequence[RestingPart]) -> list[float]:
         root = art_b.create_link_builder()
         root.set_mass_and_inertia(1.0, sapien.Pose(), [1e-3, 1e-3, 1e-3])
         link = art_b.create_link_builder(root)
-        link.collision_groups = [2, 1, 0, 0]
+        link.collision_groups = [2, 3 if parent_collisions else 2, 0, 0]
         for m in part.meshes:
             link.add_convex_collision_from_file(m.collision_file(), sapien.Pose(), density=200.0)
         fr = sapien.Pose(part.origin, quat_from_matrix(frame_with_x(part.axis)))
@@ -120,20 +125,19 @@ def drift(base: list[Mesh], parts: Sequence[RestingPart]) -> list[float]:
         art.set_qpos(np.zeros(1, dtype=np.float32))
         arts.append(art)
     out = [0.0] * len(arts)
-    # A penetrating part is pushed out (drift); how deep it starts inside the base counts too, so that a part
-    # the solver frees slowly is still caught.
+    # A penetrating part is pushed out (drift); how deep it starts inside what it touches counts too, so
+    # that a part the solver frees slowly is still caught.
     link_of = {art.get_links()[1].entity.per_scene_id: k for k, art in enumerate(arts)}
-    base_id = static.per_scene_id
     for step in range(DRIFT_STEPS):
         scene.step()
         if step == 0:
             for contact in scene.get_contacts():
-                ids = [b.entity.per_scene_id for b in contact.bodies]
-                if base_id in ids:
-                    k = link_of.get(ids[0] if ids[1] == base_id else ids[1])
-                    if k is not None and contact.points:
-                        depth = -min(float(pt.separation) for pt in contact.points)
-                        out[k] = max(out[k], depth)
+                ks = [link_of.get(b.entity.per_scene_id) for b in contact.bodies]
+                if contact.points:
+                    depth = -min(float(pt.separation) for pt in contact.points)
+                    for k in ks:
+                        if k is not None:
+                            out[k] = max(out[k], depth)
         for k, art in enumerate(arts):
             out[k] = max(out[k], float(abs(art.get_qpos()[0])))
     for art in arts:

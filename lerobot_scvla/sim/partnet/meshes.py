@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from lerobot_scvla.sim.objects.mesh import Mesh
+from lerobot_scvla.sim.objects.mesh import SHARED_VISUAL, Mesh
 from lerobot_scvla.sim.partnet.urdf import UrdfGeom, UrdfLink
 
 
@@ -35,31 +35,46 @@ class Piece:
     source: str
 
 
-def read_obj_vertices(path: Path) -> tuple[NDArray[np.float64], int]:
-    """The vertices of a Wavefront OBJ and its number of faces.
+def read_obj(path: Path) -> tuple[NDArray[np.float64], NDArray[np.int64]]:
+    """The vertices and triangles (0-based, polygons fanned) of a Wavefront OBJ.
 
     Raises:
         ValueError: if the file is missing, unreadable, or has no finite vertices.
     """
     if not path.is_file():
         raise ValueError("missing file")
-    verts, faces = [], 0
+    verts: list[list[str]] = []
+    tris: list[tuple[int, int, int]] = []
     try:
         with open(path, errors="strict") as f:
             for line in f:
                 if line.startswith("v "):
-                    parts = line.split()
-                    verts.append((float(parts[1]), float(parts[2]), float(parts[3])))
+                    verts.append(line.split()[1:4])
                 elif line.startswith("f "):
-                    faces += 1
+                    idx = [int(w.split("/")[0]) for w in line.split()[1:]]
+                    tris += [(idx[0], idx[k], idx[k + 1]) for k in range(1, len(idx) - 1)]
+        v = np.asarray(verts, dtype=np.float64).reshape(-1, 3)
     except (UnicodeDecodeError, ValueError, IndexError, OSError) as exc:
         raise ValueError(f"unreadable ({type(exc).__name__}: {exc})") from None
-    v = np.asarray(verts, dtype=np.float64).reshape(-1, 3)
     if v.shape[0] == 0:
         raise ValueError("no vertices")
     if not np.isfinite(v).all():
         raise ValueError("non-finite vertices")
-    return v, faces
+    f = np.asarray(tris, dtype=np.int64).reshape(-1, 3)
+    f = np.where(f < 0, f + v.shape[0], f - 1)  # OBJ indices are 1-based; negative ones count from the end
+    if f.size and (f.min() < 0 or f.max() >= v.shape[0]):
+        raise ValueError("a face names a vertex the file does not have")
+    return v, f
+
+
+def read_obj_vertices(path: Path) -> tuple[NDArray[np.float64], int]:
+    """The vertices of a Wavefront OBJ and its number of triangles (see :func:`read_obj`).
+
+    Raises:
+        ValueError: if the file is missing, unreadable, or has no finite vertices.
+    """
+    v, f = read_obj(path)
+    return v, int(f.shape[0])
 
 
 def primitive_points(g: UrdfGeom) -> NDArray[np.float64]:
@@ -97,7 +112,12 @@ def primitive_points(g: UrdfGeom) -> NDArray[np.float64]:
 
 
 def link_pieces(
-    folder: Path, link: UrdfLink, frame: NDArray[np.float64], warn: Callable[[str], None]
+    folder: Path,
+    link: UrdfLink,
+    frame: NDArray[np.float64],
+    warn: Callable[[str], None],
+    decompose: Callable[[Path, NDArray[np.float64], NDArray[np.int64]], list[NDArray[np.float64]]]
+    | None = None,
 ) -> list[Piece]:
     """One convex piece per usable mesh of ``link`` (collision elements, else visual ones).
 
@@ -106,37 +126,43 @@ def link_pieces(
         link: the link.
         frame: ``(4, 4)`` the link's frame in the object frame.
         warn: reports each skipped mesh.
+        decompose: ``(file, vertices, triangles) -> convex parts' vertices`` (file coordinates, scaled): a
+            convex decomposition replacing the file's one hull (:mod:`.decompose`); ``None``: one hull.
     """
     out = []
     geoms = link.collisions or link.visuals
-    vis_ok: dict[str, tuple[NDArray[np.float64], int]] = {}
     for g in geoms:
         t = frame @ g.transform
+        faces = 0
         if g.kind == "mesh":
             path = (folder / g.filename).resolve()
             try:
-                pts, faces = read_obj_vertices(path)
+                pts, tris = read_obj(path)
             except ValueError as exc:
                 warn(f"{link.name}: skipped mesh {g.filename} ({exc})")
                 continue
             pts = pts * g.scale
-            vis_ok[g.filename] = (pts, faces)
+            faces = int(tris.shape[0])
+            clouds = decompose(path, pts, tris) if decompose is not None and faces else [pts]
         else:
-            pts = primitive_points(g)
-        world = pts @ t[:3, :3].T + t[:3, 3]
-        try:
-            Mesh.from_points(world)
-        except ValueError as exc:
-            warn(f"{link.name}: skipped mesh {g.filename or g.kind} ({exc})")
-            continue
+            clouds = [primitive_points(g)]
         visual, vt = None, np.eye(4)
-        if g.kind == "mesh" and vis_ok[g.filename][1] > 0:
+        if g.kind == "mesh" and faces > 0:
             visual = str((folder / g.filename).resolve())
             vt = t.copy()
             vt[:3, :3] = vt[:3, :3] * g.scale[None, :]
             if not np.allclose(g.scale, g.scale[0]):
                 visual = None  # a non-uniform scale cannot be a similarity: render the hull instead
-        out.append(Piece(world, visual, vt, g.filename or g.kind))
+        for k, cloud in enumerate(clouds):
+            world = cloud @ t[:3, :3].T + t[:3, 3]
+            try:
+                Mesh.from_points(world)
+            except ValueError as exc:
+                warn(f"{link.name}: skipped mesh {g.filename or g.kind} ({exc})")
+                continue
+            # Each file is rendered once, with its first piece.
+            shown = visual if k == 0 or visual is None else SHARED_VISUAL
+            out.append(Piece(world, shown, vt, g.filename or g.kind))
     return out
 
 
@@ -145,4 +171,4 @@ def piece_mesh(p: Piece) -> Mesh:
     return Mesh.from_points(p.points, (0.6, 0.6, 0.6), p.visual_file, p.visual_transform, p.source)
 
 
-__all__ = ["Piece", "link_pieces", "piece_mesh", "primitive_points", "read_obj_vertices"]
+__all__ = ["Piece", "link_pieces", "piece_mesh", "primitive_points", "read_obj", "read_obj_vertices"]

@@ -8,7 +8,12 @@ from pathlib import Path
 from lerobot_scvla.sim.objects.base import ObjectDescription
 from lerobot_scvla.sim.objects.source import ObjectSource
 from lerobot_scvla.sim.partnet.errors import PartNetError
-from lerobot_scvla.sim.partnet.index import partnet_categories, partnet_index, partnet_shape_ids
+from lerobot_scvla.sim.partnet.index import (
+    partnet_categories,
+    partnet_index,
+    partnet_shape_ids,
+    skipped_objects,
+)
 from lerobot_scvla.sim.partnet.loader import load_partnet_object
 
 
@@ -24,8 +29,9 @@ def make_partnet_object(root: str | Path, category: str, shape_id: int) -> Objec
 class PartNetSource(ObjectSource):
     """The objects of a folder of PartNet-Mobility objects (or of one object's folder).
 
-    Shape ``i`` of a category is its ``i``-th object by model id (:func:`partnet_index`); the split is a
-    seeded hash of the model id. Errors are :class:`~lerobot_scvla.sim.partnet.errors.PartNetError` s.
+    Shape ``i`` of a category is its ``i``-th object by model id (:func:`partnet_index`); the split follows
+    :mod:`~lerobot_scvla.sim.partnet.splits`; objects that cannot be used are skipped with one warning line
+    (:meth:`skipped`). Errors are :class:`~lerobot_scvla.sim.partnet.errors.PartNetError` s.
 
     Args:
         root: the folder (as given: messages name it so).
@@ -34,13 +40,17 @@ class PartNetSource(ObjectSource):
     def __init__(self, root: str | Path) -> None:
         self.root = root
 
-    def categories(self) -> list[str]:
-        """The benchmark categories the folder has objects of, in the benchmark's order."""
-        return partnet_categories(self.root)
+    def categories(self, split: str | None = None) -> list[str]:
+        """The benchmark categories the folder has objects of (with usable ones in ``split``, when given)."""
+        return partnet_categories(self.root, split)
 
     def shape_ids(self, category: str, split: str) -> list[int]:
-        """Shape ids of ``category`` in ``split`` (an error if there is none)."""
+        """Shape ids of ``category``'s usable objects in ``split`` (an error if there is none)."""
         return partnet_shape_ids(self.root, category, split)
+
+    def skipped(self) -> dict[str, str]:
+        """``model id -> reason`` of the objects skipped so far in this process."""
+        return skipped_objects(self.root)
 
     def make(self, category: str, shape_id: int) -> ObjectDescription:
         """Shape ``shape_id`` of ``category``, loaded (cached), normalized, its shape id set."""

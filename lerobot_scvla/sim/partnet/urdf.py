@@ -9,6 +9,7 @@
 from __future__ import annotations
 
 import json
+import os
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -179,13 +180,45 @@ def read_mobility(folder: Path) -> dict[str, dict]:
     return {f"link_{e['id']}": e for e in entries if isinstance(e, dict) and "id" in e}
 
 
-def read_category(folder: Path) -> tuple[str, str]:
-    """``(category, model id)`` from ``meta.json``: ``model_cat`` (matched loosely) and ``anno_id``.
+CATEGORY_MAP_ENV = "LEROBOT_SCVLA_PARTNET_CATEGORY_MAP"
+"""``Oven=Microwave,CoffeeMachine=Microwave``: PartNet categories outside the benchmark mapped onto one of its
+categories (the default of every ``category_map`` argument)."""
 
-    The model id is the folder's name when ``meta.json`` has no ``anno_id``.
+
+def parse_category_map(text: str | None) -> dict[str, str]:
+    """``"Oven=Microwave, Fan=Switch"`` -> ``{"Oven": "Microwave", "Fan": "Switch"}`` (targets checked).
 
     Raises:
-        PartNetError: if ``meta.json`` is missing or unreadable, or its category is not a benchmark one.
+        PartNetError: for an entry without ``=`` or a target that is not a benchmark category.
+    """
+    out: dict[str, str] = {}
+    for entry in (text or "").replace(";", ",").split(","):
+        if not entry.strip():
+            continue
+        src, sep, dst = entry.partition("=")
+        if not sep or not src.strip() or not dst.strip():
+            raise PartNetError(
+                f"category map entry {entry.strip()!r}: expected PartNetCategory=BenchmarkCategory."
+            )
+        if dst.strip() not in ALL_CATEGORIES:
+            raise PartNetError(
+                f"category map entry {entry.strip()!r}: {dst.strip()!r} is not a benchmark category "
+                f"({', '.join(ALL_CATEGORIES)})."
+            )
+        out[src.strip()] = dst.strip()
+    return out
+
+
+def default_category_map() -> dict[str, str]:
+    """The category map of :data:`CATEGORY_MAP_ENV` (empty when unset)."""
+    return parse_category_map(os.environ.get(CATEGORY_MAP_ENV))
+
+
+def read_meta(folder: Path) -> tuple[str, str]:
+    """``(model_cat, model id)`` from ``meta.json``, as written (the model id: ``anno_id``, else the folder).
+
+    Raises:
+        PartNetError: if ``meta.json`` is missing or unreadable, or has no ``model_cat``.
     """
     meta = folder / "meta.json"
     try:
@@ -197,23 +230,48 @@ def read_category(folder: Path) -> tuple[str, str]:
     cat = data.get("model_cat") if isinstance(data, dict) else None
     if not cat:
         raise PartNetError(f"{meta}: no model_cat (the PartNet category).")
-    if cat not in ALL_CATEGORIES:
-        fixed = {c.lower(): c for c in ALL_CATEGORIES}.get(str(cat).replace(" ", "").replace("_", "").lower())
-        if fixed is None:
-            raise PartNetError(
-                f"{meta}: model_cat={cat!r} is not one of the benchmark's categories "
-                f"({', '.join(ALL_CATEGORIES)})."
-            )
-        cat = fixed
-    return cat, str(data.get("anno_id", folder.name))
+    return str(cat), str(data.get("anno_id", folder.name))
+
+
+def benchmark_category(raw: str, category_map: dict[str, str] | None = None) -> str | None:
+    """The benchmark category of PartNet's ``model_cat`` (matched loosely, then mapped), or ``None``."""
+    mapping = default_category_map() if category_map is None else category_map
+    if raw in mapping:
+        return mapping[raw]
+    if raw in ALL_CATEGORIES:
+        return raw
+    return {c.lower(): c for c in ALL_CATEGORIES}.get(raw.replace(" ", "").replace("_", "").lower())
+
+
+def read_category(folder: Path, category_map: dict[str, str] | None = None) -> tuple[str, str]:
+    """``(benchmark category, model id)`` from ``meta.json`` (:func:`read_meta`, :func:`benchmark_category`).
+
+    Raises:
+        PartNetError: if ``meta.json`` is missing or unreadable, or its category is not a benchmark one (the
+            message names the flag that maps it onto one).
+    """
+    cat, model_id = read_meta(folder)
+    fixed = benchmark_category(cat, category_map)
+    if fixed is None:
+        raise PartNetError(
+            f"{folder / 'meta.json'}: model_cat={cat!r} is not one of the benchmark's categories "
+            f"({', '.join(ALL_CATEGORIES)}); map it onto one with {CATEGORY_MAP_ENV}={cat}=<Category> "
+            f"(or scvla-partnet-index --category_map {cat}=<Category>)."
+        )
+    return fixed, model_id
 
 
 __all__ = [
+    "CATEGORY_MAP_ENV",
     "UrdfGeom",
     "UrdfJoint",
     "UrdfLink",
+    "benchmark_category",
+    "default_category_map",
+    "parse_category_map",
     "parse_urdf",
     "read_category",
+    "read_meta",
     "read_mobility",
     "read_semantics",
 ]
