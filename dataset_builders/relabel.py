@@ -178,7 +178,7 @@ def relabel_dataset(cfg: RelabelConfig, provider: CandidateProvider | None = Non
     from lerobot_scvla.video_decoding import open_dataset, video_backend
 
     datasets.disable_progress_bars()
-    provider = provider or resolve_provider(cfg.experts, cfg.experts.path)
+    provider = provider or resolve_provider(cfg.experts, cfg.expert_path)
     src = open_dataset(cfg.src_repo_id, root=cfg.src_root, depth_output_unit="m")
     info = read_build_info(src.root) or {}
     params = info.get("params", {})

@@ -71,18 +71,20 @@ def _dataset(args: argparse.Namespace, work: Path):
 def _policy(args: argparse.Namespace, ds):
     from lerobot.policies.factory import make_policy, make_pre_post_processors
 
+    from lerobot_scvla.policy.configuration_blocks import AdaptersConfig, HFBackboneConfig
     from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
 
     cfg = SCVLAConfig(
         device=args.device,
         push_to_hub=False,
         backbone=args.backbone,
-        torch_dtype=args.torch_dtype,
         image_size=args.image_size,
-        lora_rank=args.lora_rank,
-        lora_alpha=2.0 * args.lora_rank,
-        trust_remote_code=args.trust_remote_code,
-        hf_gradient_checkpointing=args.gradient_checkpointing,
+        adapters=AdaptersConfig(rank=args.lora_rank, alpha=2.0 * args.lora_rank),
+        hf=HFBackboneConfig(
+            torch_dtype=args.torch_dtype,
+            trust_remote_code=args.trust_remote_code,
+            gradient_checkpointing=args.gradient_checkpointing,
+        ),
     )
     policy = make_policy(cfg, ds_meta=ds.meta)
     pre, post = make_pre_post_processors(cfg, dataset_stats=ds.meta.stats)

@@ -8,7 +8,7 @@ the end token with ``literal_loss_weight`` (they never matter for constrained de
 free generation usable for comparison).
 
 Inference (``select_action``): on an episode's first attempt (``observation.attempt.index`` 0 or absent) the
-fast prompt; on later attempts :func:`lerobot_scvla.policy.slow_system.slow_step` (detection -> cause ->
+fast prompt; on later attempts :meth:`lerobot_scvla.policy.slow_system.SlowSystem.step` (detection -> cause ->
 experts -> correction). Answers are decoded with the grammars (:mod:`lerobot_scvla.policy.decoding`). The
 output is the normalized pose; a NaN row means "stop" and becomes the stop pose in the post-processor.
 

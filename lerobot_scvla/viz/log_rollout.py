@@ -40,7 +40,6 @@ from lerobot_scvla.viz.views import AttemptView, CameraFrame, Candidates, Episod
 logger = logging.getLogger(__name__)
 
 
-
 class RolloutLogError(ValueError):
     """The rollout log lacks the scene asked for, or names it ambiguously."""
 

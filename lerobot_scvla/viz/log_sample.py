@@ -159,9 +159,7 @@ def sample_view(
         depth=to_hw_depth(frame[keys.DEPTH], depth_unit) if keys.DEPTH in frame else None,
     )
     success = bool(_int(frame, keys.ATTEMPT_SUCCESS, 0)) if keys.ATTEMPT_SUCCESS in frame else None
-    cause = (
-        FailureCause(_int(frame, keys.ATTEMPT_CAUSE, 0)).word if keys.ATTEMPT_CAUSE in frame else "none"
-    )
+    cause = FailureCause(_int(frame, keys.ATTEMPT_CAUSE, 0)).word if keys.ATTEMPT_CAUSE in frame else "none"
     disp = _vec(frame, keys.DISPLACEMENT)
     end = to_hwc_uint8(frame[keys.END_STATE]) if keys.END_STATE in frame else None
     attempt = AttemptView(

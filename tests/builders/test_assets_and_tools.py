@@ -68,9 +68,7 @@ def test_lerobot_edit_dataset_deletes_and_splits(tiny_dataset, tmp_path):
     original = LeRobotDataset(tiny_dataset.repo_id, root=src, depth_output_unit="m")
     deleted = LeRobotDataset(f"{tiny_dataset.repo_id}_deleted", root=out, depth_output_unit="m")
     assert len(deleted) == len(original) - 2
-    np.testing.assert_array_equal(
-        deleted[0][keys.CANDIDATES].numpy(), original[1][keys.CANDIDATES].numpy()
-    )
+    np.testing.assert_array_equal(deleted[0][keys.CANDIDATES].numpy(), original[1][keys.CANDIDATES].numpy())
     assert deleted.meta.stats[keys.INTRINSICS]["mean"].shape == (9,)
 
     parts = split_dataset(original, splits={"a": 0.5, "b": 0.5}, output_dir=tmp_path / "split")

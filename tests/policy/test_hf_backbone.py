@@ -211,7 +211,7 @@ def test_checkpoint_holds_only_trained_tensors_and_reloads(tiny_models, dataset,
     assert keys and all("lora_" in k or k in ("ema.initialized", "ema.num_updates") for k in keys)
     assert any(k.startswith("ema.") and "lora_" in k for k in keys)
     config = json.loads((ckpt / "config.json").read_text())
-    assert config["backbone"] == tiny_models["qwen2_vl"] and config["trust_remote_code"] is False
+    assert config["backbone"] == tiny_models["qwen2_vl"] and config["hf"]["trust_remote_code"] is False
     assert json.loads((ckpt / HF_BACKBONE_FILE).read_text())["model_type"] == "qwen2_vl"
 
     again = SCVLAPolicy.from_pretrained(ckpt)

@@ -2,9 +2,9 @@
 
 The model loads with ``AutoModelForImageTextToText`` and ``AutoProcessor`` from ``config.backbone`` (a Hub id,
 found in the local Hugging Face cache when offline, or a local folder), its base frozen, with LoRA adapters
-from ``peft`` on the language model's linear layers (:attr:`SCVLAConfig.hf_lora_targets`, rank / alpha /
+from ``peft`` on the language model's linear layers (:attr:`AdaptersConfig.targets`, rank / alpha /
 dropout from ``lora_rank`` / ``lora_alpha`` / ``lora_dropout``) and, only where asked, whole modules trained
-beside them (:attr:`SCVLAConfig.hf_trainable_modules`, e.g. the multimodal projector). No new head or token
+beside them (:attr:`HFBackboneConfig.trainable_modules`, e.g. the multimodal projector). No new head or token
 is needed: the answer grammars compile to the model's own tokenizer (:class:`HFTokenizer`), whose numbers may
 split into several tokens.
 
