@@ -7,7 +7,7 @@ ENV := source $(VENV)/scvla-env.sh
 DEMO_ARGS ?=
 PYTEST_ARGS ?=
 
-.PHONY: setup demo test test-fast lint doctor clean lock
+.PHONY: setup demo test test-fast lint doctor tables clean lock
 
 setup:
 	@SCVLA_VENV=$(VENV) scripts/bootstrap.sh
@@ -26,6 +26,10 @@ lint: setup
 
 doctor: setup
 	$(ENV) && scvla-doctor
+
+# Regenerate the README's and docs' result tables from docs/results/*.json (a test checks they match).
+tables: setup
+	$(ENV) && scvla-results-tables
 
 clean:
 	rm -rf outputs .pytest_cache

@@ -16,7 +16,7 @@ from pathlib import Path
 from typing import Any, Literal
 
 SCHEMA_VERSION = 1
-System = Literal["fast", "slow", "fast_resample", "stop", "other"]
+System = Literal["fast", "slow", "fast_resample", "fast_then_experts", "stop", "other"]
 
 
 DETECTED_SUCCESS = "detected success"
@@ -75,13 +75,14 @@ class PolicyAttemptRecord:
         scene_index: joins with :class:`EnvAttemptRecord`.
         attempt: joins with :class:`EnvAttemptRecord`.
         system: ``fast`` (first attempt), ``slow`` (a correction), ``fast_resample`` (the "Fast x(n+1)"
-            baseline's resampled fast pose), ``stop`` (judged done) or ``other``.
+            baseline's resampled fast pose), ``fast_then_experts`` (that baseline's expert candidate),
+            ``stop`` (judged done) or ``other``.
         prompts: each prompt the model read, in order, keyed by family (``fast``, ``detect``, ``cause``, ...).
         answers: the model's answer to each prompt, same keys.
         expert_calls: expert queries made for this attempt.
         scores: the model's probabilities behind yes / no answers (``detect.p_yes``).
-        decision: why this pose: ``fast pose``, ``resample k``, ``correction k``, ``detected success``,
-            ``out of corrections``, ``out of candidates`` or ``out of resamples``.
+        decision: why this pose: ``fast pose``, ``resample k``, ``correction k``, ``candidate k``,
+            ``detected success``, ``out of corrections``, ``out of candidates`` or ``out of resamples``.
         seconds: wall time of the whole decision.
         pose: the pose the policy sent (camera frame, unnormalized).
         category: the scene's category when the env tells it (``observation.scene.category``), else ``""``.

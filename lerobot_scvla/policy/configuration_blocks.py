@@ -18,7 +18,8 @@ from dataclasses import dataclass, field
 FINETUNE_MODES = ("auto", "full", "adapters")
 TORCH_DTYPES = ("auto", "bfloat16", "float16", "float32")
 FAST_RESAMPLE = "fast_resample"
-SLOW_SYSTEMS = ("model", "oracle_gated", FAST_RESAMPLE)
+FAST_THEN_EXPERTS = "fast_then_experts"
+SLOW_SYSTEMS = ("model", "oracle_gated", FAST_RESAMPLE, FAST_THEN_EXPERTS)
 EXPERT_SELECTIONS = ("adaptive", "both")
 CORRECT_WITH = ("model", "candidate")
 
@@ -223,7 +224,8 @@ class AblationsConfig:
             experts), ``oracle_gated`` (the env's ``oracle.success`` / ``oracle.cause`` replace detection
             and cause when present; for labelled ablations) or ``fast_resample`` (the "Fast x(n+1)" baseline:
             the fast prompt sampled again on each of the ``max_corrections`` later attempts, at
-            ``resample_temperature``).
+            ``resample_temperature``) or ``fast_then_experts`` (the fast pose, then the experts' candidates
+            one per attempt: no detection, no cause, no correction prompt).
         resample_temperature: sampling temperature of ``fast_resample``.
         expert_selection: ``adaptive`` (only the experts the diagnosed cause calls for, the paper's design) or
             ``both`` (every failure asks the position and the rotation experts, as for the cause "both").

@@ -16,8 +16,9 @@ episode logic over four questions:
 :class:`ModelSlowSystem` asks the policy's own model with its prompts (:mod:`lerobot_scvla.policy.text`) and
 takes candidates from an :class:`~lerobot_scvla.experts.base.Expert`. :class:`OracleGatedSlowSystem` replaces
 detection and cause with the env's oracle labels when the observation carries them (``--env.oracle_labels``),
-for labelled ablations. :class:`FastResampleSlowSystem` is the "Fast x(n+1)" baseline: no self-correction,
-the fast prompt sampled again on each later attempt. :func:`make_slow_system` builds the one
+for labelled ablations. Two baselines with the same attempt budget: :class:`FastResampleSlowSystem`
+("Fast x(n+1)": the fast prompt sampled again on each later attempt) and :class:`FastThenExpertsSlowSystem`
+(the fast pose, then the experts' candidates, no detection). :func:`make_slow_system` builds the one
 ``--policy.ablations.slow_system`` names; other experts plug in through ``--policy.experts.name`` or
 :meth:`lerobot_scvla.policy.modeling_scvla.SCVLAPolicy.set_slow_system`.
 """
@@ -34,7 +35,7 @@ import torch
 from numpy.typing import NDArray
 
 from lerobot_scvla.experts.base import Expert, ExpertFeedback
-from lerobot_scvla.policy.configuration_blocks import SLOW_SYSTEMS
+from lerobot_scvla.policy.configuration_blocks import FAST_RESAMPLE, FAST_THEN_EXPERTS, SLOW_SYSTEMS
 from lerobot_scvla.policy.decoding import DecodeResult
 from lerobot_scvla.policy.text import pose_text, prompts
 from lerobot_scvla.rollout_log import DETECTED_SUCCESS, ExpertCall
@@ -405,6 +406,49 @@ class FastResampleSlowSystem(SlowSystem):
         return SlowDecision(pose_from_answer(result), f"resample {obs.attempt}")
 
 
+class FastThenExpertsSlowSystem(SlowSystem):
+    """The "Fast-then-Experts" baseline: the fast pose, then the experts' candidates as they are.
+
+    No detection and no cause: after the fast attempt the experts are asked once, as for the cause "both"
+    (position and rotation), for ``max_corrections`` candidates, and attempt ``k`` sends candidate ``k``.
+    The env ends the episode at the first success, so nothing has to judge it. What the model adds to the
+    experts is the first pose, nothing else: the row to beat for the slow system's detection, cause and
+    correction.
+
+    Args:
+        expert: the candidate generator.
+        settings: the budget.
+    """
+
+    name = "fast_then_experts"
+
+    def __init__(self, expert: Expert, settings: SlowSettings | None = None):
+        super().__init__(settings)
+        self.expert = expert
+
+    @override
+    def step(self, obs: SlowObservation, state: EpisodeState) -> SlowDecision:
+        if obs.executed_pose is None:
+            raise ValueError("A later attempt needs the executed pose (observation.attempt.pose).")
+        if state.corrections >= self.settings.max_corrections:
+            state.stopped = True
+            return SlowDecision(None, "out of corrections")
+        if state.feedback is None:
+            state.failed_pose = np.asarray(obs.executed_pose, np.float64).copy()
+            state.cause = FailureCause.BOTH
+            state.feedback = self.expert.propose(
+                FailureCause.BOTH, obs, state.failed_pose, self.settings.max_corrections
+            )
+            self.trace.expert_calls.extend(state.feedback.calls)
+        if state.corrections >= len(state.feedback):
+            state.stopped = True
+            return SlowDecision(None, "out of candidates")
+        candidate = state.feedback.poses[state.corrections]
+        state.corrections += 1
+        self.trace.answers[prompts.CORRECT] = "candidate"
+        return SlowDecision(obs.normalizer.normalize(candidate), f"candidate {state.corrections}")
+
+
 def make_slow_system(config: SCVLAConfig, model: PromptModel, expert: Expert) -> SlowSystem:
     """The slow system ``config.ablations.slow_system`` names, with the config's settings.
 
@@ -417,6 +461,8 @@ def make_slow_system(config: SCVLAConfig, model: PromptModel, expert: Expert) ->
         return ModelSlowSystem(model, expert, settings)
     if name == "oracle_gated":
         return OracleGatedSlowSystem(model, expert, settings)
-    if name == "fast_resample":
+    if name == FAST_RESAMPLE:
         return FastResampleSlowSystem(model, settings)
+    if name == FAST_THEN_EXPERTS:
+        return FastThenExpertsSlowSystem(expert, settings)
     raise ValueError(f"Unknown slow system {name!r}; known: {', '.join(SLOW_SYSTEMS)}.")

@@ -26,10 +26,12 @@ AFFORDANCE: RGB = (0, 220, 200)
 CLOUD_FALLBACK: RGB = (170, 170, 180)
 
 _SYSTEMS: dict[str, RGB] = {
-    "fast": FAST, "fast_resample": FAST, "slow": SLOW, "action": ACTION, "stop": OTHER, "other": OTHER,
+    "fast": FAST, "fast_resample": FAST, "fast_then_experts": SLOW, "slow": SLOW, "action": ACTION,
+    "stop": OTHER, "other": OTHER,
 }  # fmt: skip
 _MARKERS: dict[str, str] = {
-    "fast": "o", "fast_resample": "^", "slow": "s", "action": "*", "stop": "x", "other": "D",
+    "fast": "o", "fast_resample": "^", "fast_then_experts": "v", "slow": "s", "action": "*", "stop": "x",
+    "other": "D",
 }  # fmt: skip
 
 

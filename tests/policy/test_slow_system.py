@@ -187,3 +187,37 @@ def test_expert_selection_both_asks_every_expert(selection, asked):
     scene, obs = _imaged_obs()
     system.experts(FailureCause.ROTATION, obs, scene.pose, 2)
     assert expert.asked == [asked]
+
+
+def test_fast_then_experts_sends_candidates_without_asking_the_model():
+    from lerobot_scvla.policy.slow_system import FastThenExpertsSlowSystem
+
+    expert = _CauseRecorder()
+    system = FastThenExpertsSlowSystem(expert, SlowSettings(max_corrections=2))
+    scene, obs = _imaged_obs()
+    state = EpisodeState()
+    system.begin()
+    first = system.step(obs, state)
+    assert first.reason == "candidate 1" and first.pose is not None
+    np.testing.assert_allclose(first.pose, obs.normalizer.normalize(scene.pose))  # RepeatExpert's candidate
+    assert expert.asked == [FailureCause.BOTH] and len(system.trace.expert_calls) == 1
+    system.begin()
+    assert system.step(obs, state).reason == "candidate 2" and not system.trace.expert_calls  # asked once
+    assert system.step(obs, state).pose is None and state.stopped
+
+
+def test_make_slow_system_builds_each_name_with_the_config_settings():
+    from lerobot_scvla.experts.geometric import RepeatExpert
+    from lerobot_scvla.policy.configuration_blocks import SLOW_SYSTEMS, AblationsConfig, SlowSystemConfig
+    from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
+    from lerobot_scvla.policy.slow_system import make_slow_system
+
+    for name in SLOW_SYSTEMS:
+        cfg = SCVLAConfig(
+            device="cpu",
+            slow=SlowSystemConfig(max_corrections=2),
+            ablations=AblationsConfig(slow_system=name),
+        )
+        system = make_slow_system(cfg, _Answers("no", 0.9), RepeatExpert())
+        assert system.settings.max_corrections == 2, name
+    assert make_slow_system(cfg, _Answers("no", 0.9), RepeatExpert()).name == "fast_then_experts"

@@ -2,9 +2,12 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
+from lerobot_scvla.eval_runner import EnvFlags
 from lerobot_scvla.pipeline.stage import RunContext, stage
 
 
@@ -12,31 +15,50 @@ from lerobot_scvla.pipeline.stage import RunContext, stage
 class EvaluateStageConfig:
     """Flags of the evaluate stage.
 
+    Every row runs on the same scenes (``build.test_scenes`` held-out shapes per category). With
+    ``max_corrections = n`` the table holds, beside the single-attempt rows, every row that may use ``n + 1``
+    attempts: the equal-budget baselines and SC-VLA fast + slow.
+
     Attributes:
-        max_corrections: slow-system corrections per episode in the fast + slow run (the env then allows
-            ``max_corrections + 1`` attempts); 0 = skip that run.
-        expert: the slow system's candidate generator (``--policy.experts.name``); ``auto`` =
-            ``learned`` with the
-            experts stage's position expert when that stage ran, else ``depth`` (the stand-in).
+        max_corrections: slow-system corrections per episode (the env then allows ``n + 1`` attempts);
+            0 = single-attempt rows only.
+        expert: the slow system's candidate generator (``--policy.experts.name``); ``auto`` = ``learned``
+            with the experts stage's position expert when that stage ran, else ``depth`` (the stand-in).
         expert_path: the learned experts' folder (default: the experts stage's).
-        correct_with: ``candidate`` (the expert's candidate is sent as it is) or ``model`` (the correction
-            prompt). At the demo's scale the correction prompt is undertrained and the candidate does better
-            (docs/evaluation.md), hence the default.
+        correct_with: the fast + slow rows' correction modes, in order: ``model`` (the correction prompt:
+            the paper's method) and ``candidate`` (the expert's candidate sent as it is, a labelled ablation).
         expert_selection: ``adaptive`` (the experts the diagnosed cause calls for) or ``both``
             (``--policy.ablations.expert_selection``).
-        compare_both_experts: also run fast + slow with ``--policy.ablations.expert_selection=both``
-            (always ask the
-            position and the rotation experts), for the expert calls it costs and the success it buys.
+        compare_both_experts: one more fast + slow row (the first correction mode) with
+            ``--policy.ablations.expert_selection=both``: the expert calls it costs and the success it buys.
+        equal_budget: the baselines with the same ``n + 1`` attempts: Experts x(n+1) (``scvla_experts``, its
+            candidates one per attempt), Fast x(n+1) (``fast_resample``: the fast prompt sampled again) and
+            Fast-then-Experts (the fast pose, then the candidates; no detection, no correction prompt).
         image_size: the env's image size (default: the build stage's).
+        results_file: where the results file goes (default ``<output_dir>/evaluate/results.json``); the
+            README's demo table is generated from the committed ``docs/results/demo.json``.
     """
 
     max_corrections: int = 3
     expert: str = "auto"
     expert_path: str = ""
-    correct_with: str = "candidate"
+    correct_with: list[str] = field(default_factory=lambda: ["model", "candidate"])
     expert_selection: str = "adaptive"
     compare_both_experts: bool = True
+    equal_budget: bool = True
     image_size: int | None = None
+    results_file: str = ""
+
+
+@dataclass
+class EvalRow:
+    """One row to run: its label, settings, ``lerobot-eval`` policy flags and env."""
+
+    name: str
+    settings: dict[str, Any]
+    policy_args: list[str]
+    env: Any
+    logged: bool = False
 
 
 def _headline(result: dict[str, Any], ctx: RunContext) -> str:
@@ -51,7 +73,7 @@ def _headline(result: dict[str, Any], ctx: RunContext) -> str:
 @stage("evaluate", order=60, headline=_headline)
 def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
     """Evaluate every trained policy with lerobot-eval on the test scenes and print success side by side."""
-    from lerobot_scvla.eval_runner import EnvFlags, format_table, run_lerobot_eval
+    from lerobot_scvla.eval_runner import format_table, run_lerobot_eval
     from lerobot_scvla.pipeline.console import child_output, echo, progress
 
     build, train = ctx.results.get("build"), ctx.results.get("train")
@@ -70,42 +92,17 @@ def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
     n = build["test_scenes"]
     expert_path = cfg.expert_path or (ctx.results.get("experts") or {}).get("expert_path", "")
     expert = cfg.expert if cfg.expert != "auto" else ("learned" if expert_path else "depth")
-    runs: list[tuple[str, list[str], EnvFlags, bool]] = []
-    if "constant" in train:
-        runs.append(("constant pose", [f"--policy.path={train['constant']['checkpoint']}"], fast, False))
-    if "act" in train:
-        runs.append(("ACT (LeRobot)", [f"--policy.path={train['act']['checkpoint']}"], fast, False))
-    if expert_path:
-        experts_args = ["--policy.type=scvla_experts", f"--policy.expert_path={expert_path}"]
-        runs.append(("Experts (scvla_experts)", experts_args, fast, False))
-    if "scvla" in train:
-        ckpt = train["scvla"]["checkpoint"]
-        runs.append(
-            ("SC-VLA fast", [f"--policy.path={ckpt}", "--policy.slow.max_corrections=0"], fast, False)
-        )
-        if cfg.max_corrections > 0:
-            slow_env = EnvFlags(**{**fast.__dict__, "max_attempts": cfg.max_corrections + 1})
-            slow_args = [
-                f"--policy.path={ckpt}", f"--policy.slow.max_corrections={cfg.max_corrections}",
-                f"--policy.experts.name={expert}", f"--policy.ablations.correct_with={cfg.correct_with}",
-                *([f"--policy.experts.path={expert_path}"] if expert == "learned" else []),
-            ]  # fmt: skip
-            selections = [cfg.expert_selection]
-            if cfg.compare_both_experts and cfg.expert_selection != "both":
-                selections.append("both")
-            for selection in selections:
-                suffix = "" if selection == cfg.expert_selection else f" ({selection} experts)"
-                args = [*slow_args, f"--policy.ablations.expert_selection={selection}"]
-                runs.append((f"SC-VLA fast+slow x{cfg.max_corrections}{suffix}", args, slow_env, True))
+    rows = _rows(cfg, build, train, fast, expert, expert_path)
     results = []
-    for name, policy_args, env, logged in runs:
-        slug = name.lower().replace(" (", "_").replace(")", "").replace(" ", "_").replace("+", "_")
+    for row in rows:
+        name, logged = row.name, row.logged
+        slug = re.sub(r"[^a-z0-9]+", "_", name.lower()).strip("_")
         with progress(n * len(build["categories"]), f"eval {name}", "episode") as bar:
             result = run_lerobot_eval(
-                name, [*policy_args, "--policy.device=cpu"], env, n, here / slug, policy_log=logged,
+                name, [*row.policy_args, "--policy.device=cpu"], row.env, n, here / slug, policy_log=logged,
                 log_file=child_output(), progress=bar.set,
             )  # fmt: skip
-        print(f"  {name:<36} {result.success:6.1%} of {result.n_episodes} episodes ({result.seconds:.0f} s)")
+        print(f"  {name:<46} {result.success:6.1%} of {result.n_episodes} episodes ({result.seconds:.0f} s)")
         if logged:
             result.extra["expert"] = expert
             print(f"    expert calls per episode: {result.extra['expert_calls_per_episode']} "
@@ -117,9 +114,102 @@ def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
     (here / "table.txt").write_text(table + "\n")
     echo(table)
     out: dict[str, Any] = {r.name: r.summary() for r in results}
-    slow = [r for r in results if "policy_log" in r.extra]
+    out["results_file"] = str(_write_results(cfg, ctx, build, rows, results, here))
+    slow = [r for r in results if "policy_log" in r.extra and r.name.startswith("SC-VLA fast+slow")]
     if slow:
         out["fast_slow_env_log"] = str(slow[0].env_log)
         out["fast_slow_policy_log"] = slow[0].extra["policy_log"]
         out["image_size"] = size
     return out
+
+
+def _rows(
+    cfg: EvaluateStageConfig,
+    build: dict[str, Any],
+    train: dict[str, Any],
+    fast: Any,
+    expert: str,
+    expert_path: str,
+) -> list[EvalRow]:
+    """The table's rows, in order: single-attempt rows, then the rows with ``n + 1`` attempts."""
+    n = cfg.max_corrections
+    budget = EnvFlags(**{**fast.__dict__, "max_attempts": n + 1})
+    one = {"attempts": 1}
+    rows: list[EvalRow] = []
+    if "constant" in train:
+        rows.append(EvalRow("constant pose", {"policy": "scvla_constant", **one},
+                            [f"--policy.path={train['constant']['checkpoint']}"], fast))  # fmt: skip
+    if "act" in train:
+        rows.append(EvalRow("ACT (LeRobot)", {"policy": "act", **one},
+                            [f"--policy.path={train['act']['checkpoint']}"], fast))  # fmt: skip
+    experts_args = ["--policy.type=scvla_experts", f"--policy.expert_path={expert_path}"]
+    if expert_path:
+        rows.append(
+            EvalRow("Experts (scvla_experts)", {"policy": "scvla_experts", **one}, experts_args, fast)
+        )
+    ckpt = train.get("scvla", {}).get("checkpoint")
+    if ckpt:
+        rows.append(EvalRow("SC-VLA fast", {"policy": "scvla", **one},
+                            [f"--policy.path={ckpt}", "--policy.slow.max_corrections=0"], fast))  # fmt: skip
+    if n <= 0:
+        return rows
+    attempts = {"attempts": n + 1}
+    expert_args = [f"--policy.experts.name={expert}"]
+    expert_args += [f"--policy.experts.path={expert_path}"] if expert == "learned" else []
+    slow_base = [f"--policy.path={ckpt}", f"--policy.slow.max_corrections={n}", *expert_args]
+    if cfg.equal_budget and expert_path:
+        rows.append(
+            EvalRow(f"Experts x{n + 1}", {"policy": "scvla_experts", **attempts}, experts_args, budget)
+        )
+    if cfg.equal_budget and ckpt:
+        rows.append(EvalRow(
+            f"Fast x{n + 1}", {"policy": "scvla", **attempts, "note": "fast prompt resampled (T=1)"},
+            [*slow_base, "--policy.ablations.slow_system=fast_resample"], budget, logged=True,
+        ))  # fmt: skip
+        rows.append(EvalRow(
+            f"Fast-then-Experts x{n + 1}", {"policy": "scvla", **attempts, "experts": expert},
+            [*slow_base, "--policy.ablations.slow_system=fast_then_experts"], budget, logged=True,
+        ))  # fmt: skip
+    if not ckpt:
+        return rows
+    selections = [cfg.expert_selection]
+    if cfg.compare_both_experts and cfg.expert_selection != "both":
+        selections.append("both")
+    for mode in cfg.correct_with:
+        for selection in selections if mode == cfg.correct_with[0] else selections[:1]:
+            label = f"SC-VLA fast+slow x{n}, {mode} correction"
+            label += "" if selection == cfg.expert_selection else f", {selection} experts"
+            settings = {"policy": "scvla", **attempts, "correction": mode, "experts": expert,
+                        "expert_selection": selection}  # fmt: skip
+            args = [*slow_base, f"--policy.ablations.correct_with={mode}",
+                    f"--policy.ablations.expert_selection={selection}"]  # fmt: skip
+            rows.append(EvalRow(label, settings, args, budget, logged=True))
+    return rows
+
+
+def _write_results(
+    cfg: EvaluateStageConfig,
+    ctx: RunContext,
+    build: dict[str, Any],
+    rows: list[EvalRow],
+    results: list[Any],
+    here: Path,
+) -> Path:
+    """Writes the stage's results file (every row with its settings and per-episode outcomes)."""
+    from lerobot_scvla.results_file import new_results_file, run_result
+
+    n = build["test_scenes"]
+    scenes = {
+        "categories": build["categories"],
+        "split": "test",
+        "seed": build["seed"],
+        "episodes_per_category": n,
+        "episodes": n * len(build["categories"]),
+        "description": f"{n} held-out test shapes of each of {', '.join(build['categories'])}",
+    }
+    runs = [
+        run_result(r.name, row.settings, r.summary(), r.env_log) for row, r in zip(rows, results, strict=True)
+    ]
+    reference = next((r.name for r in results if r.name.startswith("Experts x")), "")
+    path = Path(cfg.results_file) if cfg.results_file else here / "results.json"
+    return new_results_file("make demo", scenes, runs, reference=reference).save(path)

@@ -1,0 +1,108 @@
+"""Markdown tables generated from results files, and the command that writes them into the docs.
+
+A document marks a generated table with two comments; everything between them is rewritten::
+
+    <!-- results-table: docs/results/demo.json -->
+    | row | settings | success | ... |
+    <!-- /results-table -->
+
+``scvla-results-tables`` (or ``make tables``) rewrites every marked table of the README and ``docs/*.md`` from
+its file; ``scvla-results-tables --check`` only reports the tables that differ (a test runs it), so a table
+edited by hand or a results file changed without regenerating fails.
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+from collections.abc import Sequence
+from pathlib import Path
+
+from lerobot_scvla.results_file import ResultsFile, RunResult, paired_difference
+
+MARKER = re.compile(
+    r"(<!-- results-table: (?P<path>[^ >]+) -->\n)(?P<body>.*?)(<!-- /results-table -->)", re.S
+)
+SETTING_ORDER = ("policy", "attempts", "correction", "experts", "expert_selection", "note")
+
+
+def _settings(run: RunResult) -> str:
+    keys = [k for k in SETTING_ORDER if k in run.settings] + sorted(set(run.settings) - set(SETTING_ORDER))
+    return ", ".join(
+        f"{k}={run.settings[k]}" if k not in ("policy", "note") else str(run.settings[k]) for k in keys
+    )
+
+
+def _versus(run: RunResult, reference: RunResult | None) -> str:
+    if reference is None or run is reference or not run.episodes or not reference.episodes:
+        return "—"
+    diff, lo, hi, _ = paired_difference(run, reference)
+    return f"{diff:+.1%} [{lo:+.1%}, {hi:+.1%}]"
+
+
+def render_table(results: ResultsFile) -> str:
+    """A results file as a Markdown table: a row per run, with its paired difference to the reference."""
+    reference = results.run(results.reference) if results.reference else None
+    vs = f"vs {reference.name} (paired, 95 % CI)" if reference is not None else "vs reference"
+    lines = [
+        f"| row | settings | success | attempts / episode | expert calls / episode | {vs} |",
+        "|---|---|---|---|---|---|",
+    ]
+    for run in results.runs:
+        calls = "—" if run.expert_calls_per_episode is None else f"{run.expert_calls_per_episode:.2f}"
+        cells = [run.name, _settings(run), f"{run.success:.1%}", f"{run.attempts_per_episode:.2f}", calls]
+        lines.append("| " + " | ".join([*cells, _versus(run, reference)]) + " |")
+    scenes = results.scenes
+    lines.append("")
+    lines.append(
+        f"{scenes.get('episodes', '?')} episodes per row: {scenes.get('description', '')} "
+        f"(commit `{results.commit[:12]}`, `{' '.join(results.command)}`, {results.created[:10]})."
+    )
+    return "\n".join(lines) + "\n"
+
+
+def update_document(path: str | Path, root: str | Path | None = None) -> tuple[str, list[str]]:
+    """``path``'s text with every marked table regenerated, and the tables (by file) that changed."""
+    path = Path(path)
+    root = Path(root) if root is not None else path.parent
+    text = path.read_text()
+    changed: list[str] = []
+
+    def replace(m: re.Match[str]) -> str:
+        table = render_table(ResultsFile.load(root / m.group("path")))
+        if table != m.group("body"):
+            changed.append(m.group("path"))
+        return m.group(1) + table + m.group(4)
+
+    return MARKER.sub(replace, text), changed
+
+
+def documents(root: str | Path) -> list[Path]:
+    """The documents that may hold generated tables: the README and ``docs/*.md``."""
+    root = Path(root)
+    return [p for p in [root / "README.md", *sorted((root / "docs").glob("*.md"))] if p.is_file()]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """``scvla-results-tables [--check] [--root DIR]``: regenerate (or check) the docs' result tables."""
+    parser = argparse.ArgumentParser(prog="scvla-results-tables", description=__doc__.split("\n\n")[0])
+    parser.add_argument("--root", default=".", help="the repository (README.md, docs/, docs/results/)")
+    parser.add_argument("--check", action="store_true", help="only report tables that differ (exit 1)")
+    args = parser.parse_args(argv)
+    stale = []
+    for doc in documents(args.root):
+        text, changed = update_document(doc, args.root)
+        for table in changed:
+            stale.append(f"{doc}: the table from {table}")
+        if changed and not args.check:
+            doc.write_text(text)
+    if args.check and stale:
+        print(
+            "Tables that differ from their results files (run scvla-results-tables):\n  " + "\n  ".join(stale)
+        )
+        return 1
+    print(f"{len(stale)} table(s) {'differ' if args.check else 'regenerated'}.")
+    return 0
+
+
+__all__ = ["MARKER", "documents", "main", "render_table", "update_document"]
