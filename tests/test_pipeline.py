@@ -13,7 +13,17 @@ from tests.conftest import venv_command
 
 def test_stages_are_registered_in_order():
     names = [s.name for s in registered_stages()]
-    assert names == ["doctor", "render", "oracle", "build", "train", "experts", "evaluate", "visualize"]
+    assert names == [
+        "doctor",
+        "render",
+        "oracle",
+        "build",
+        "train",
+        "experts",
+        "evaluate",
+        "cpl",
+        "visualize",
+    ]
 
 
 def test_unknown_stage_is_an_error(tmp_path):
@@ -22,9 +32,11 @@ def test_unknown_stage_is_an_error(tmp_path):
 
 
 def test_later_stages_name_what_they_need(tmp_path):
-    from lerobot_scvla.pipeline.stages import evaluate, train, visualize
+    from lerobot_scvla.pipeline.stages import cpl, evaluate, train, visualize
 
     ctx = RunContext(tmp_path)
+    with pytest.raises(RuntimeError, match="build and train"):
+        cpl.run(cpl.CPLStageConfig(), ctx)
     with pytest.raises(RuntimeError, match="build stage"):
         train.run(train.TrainStageConfig(), ctx)
     with pytest.raises(RuntimeError, match="build and train"):
@@ -57,6 +69,9 @@ def test_demo_runs_its_stages(tmp_path, render_device):
         "--experts.steps=3",
         "--experts.batch_size=4",
         "--evaluate.max_corrections=1",
+        "--cpl.per_category=1",
+        "--cpl.samples_per_update=1",
+        "--cpl.steps_per_update=2",
     ]
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=1500)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
@@ -69,6 +84,7 @@ def test_demo_runs_its_stages(tmp_path, render_device):
         "train",
         "experts",
         "evaluate",
+        "cpl",
         "visualize",
     }
     assert (Path(summary["experts"]["expert_path"]) / "model.safetensors").is_file()
@@ -88,12 +104,13 @@ def test_demo_runs_its_stages(tmp_path, render_device):
     for name in ("scvla", "constant", "act"):
         assert (Path(summary["train"][name]["checkpoint"]) / "model.safetensors").is_file()
     runs = {k: v for k, v in summary["evaluate"].items() if isinstance(v, dict) and "success" in v}
-    both_name = "SC-VLA fast+slow x1 (both experts)"
-    assert set(runs) == {
-        "constant pose", "ACT (LeRobot)", "Experts (scvla_experts)", "SC-VLA fast", "SC-VLA fast+slow x1",
-        both_name,
-    }  # fmt: skip
-    slow, both = runs["SC-VLA fast+slow x1"], runs[both_name]
+    model, candidate = "SC-VLA fast+slow x1, model correction", "SC-VLA fast+slow x1, candidate correction"
+    both_name = model + ", both experts"
+    assert list(runs) == [
+        "constant pose", "ACT (LeRobot)", "Experts (scvla_experts)", "SC-VLA fast",
+        "Experts x2", "Fast x2", "Fast-then-Experts x2", model, both_name, candidate,
+    ]  # fmt: skip
+    slow, both = runs[model], runs[both_name]
     assert slow["expert"] == "learned" and slow["expert_calls_per_episode"] >= 0
     assert "fast" in slow["ms_per_decision"]
     # The same scenes, first attempts and diagnoses: asking both experts never makes fewer calls.
@@ -105,7 +122,29 @@ def test_demo_runs_its_stages(tmp_path, render_device):
         assert run["n_episodes"] == 4 and set(run["per_category"]) == {"Laptop", "Box"}, name
         assert 0.0 <= run["success"] <= 1.0
     assert runs["SC-VLA fast"]["attempts_per_episode"] == 1.0
-    assert 1.0 <= runs["SC-VLA fast+slow x1"]["attempts_per_episode"] <= 2.0
+    for name in ("Experts x2", "Fast x2", "Fast-then-Experts x2", model, both_name, candidate):
+        assert 1.0 <= runs[name]["attempts_per_episode"] <= 2.0, name
+    # Fast-then-Experts: the fast pose, then candidates as they are; it never asks the detector or the cause.
+    from lerobot_scvla.rollout_log import PolicyAttemptRecord, read_records
+
+    records = [
+        r
+        for r in read_records(runs["Fast-then-Experts x2"]["policy_log"])
+        if isinstance(r, PolicyAttemptRecord)
+    ]
+    assert records and {r.system for r in records} <= {"fast", "fast_then_experts", "stop"}
+    assert not any({"detect", "cause"} & set(r.prompts) for r in records)
+    from lerobot_scvla.results_file import ResultsFile
+
+    results = ResultsFile.load(summary["evaluate"]["results_file"])
+    assert [r.name for r in results.runs] == list(runs) and results.reference == "Experts x2"
+    for run in results.runs:
+        assert len(run.episodes) == 4 and run.settings["attempts"] in (1, 2), run.name
+        assert sum(e.success for e in run.episodes) == round(run.success * 4), run.name
+    # cpl: round 0 (the base) and one round, its figures in rounds.json.
+    rounds = summary["cpl"]["rounds"]
+    assert [r["round"] for r in rounds] == [0, 1] and Path(summary["cpl"]["rounds_file"]).is_file()
+    assert rounds[1]["samples_gained"] >= 0 and "test" in rounds[1]["eval"]
     assert "SC-VLA fast" in out.stdout and "constant pose" in out.stdout  # the table is printed
     rrd = Path(summary["visualize"]["rrd"])
     assert rrd.stat().st_size > 10_000 and Path(summary["visualize"]["png"]).is_file()

@@ -2,9 +2,10 @@
 
 It runs the longest chain of stages that exists, in order: doctor -> render -> oracle -> build (a small
 train split) -> train (SC-VLA, the constant pose, LeRobot's ACT) -> experts (the learned position expert)
--> evaluate (lerobot-eval on held-out test scenes: the baselines, the Experts row, fast and fast + slow) ->
-visualize (a Rerun recording of one episode). Every size is a flag, e.g. ``scvla-demo
---output_dir=outputs/demo --build.num_success=200 --train.steps=800`` or ``--stages='[doctor,render]'``.
+-> evaluate (lerobot-eval on held-out test scenes: the baselines, the equal-budget baselines, fast and
+fast + slow) -> cpl (continuous policy learning rounds) -> visualize (a Rerun recording of one episode).
+Every size is a flag, e.g. ``scvla-demo --output_dir=outputs/demo --build.num_success=200
+--train.steps=800`` or ``--stages='[doctor,render]'``.
 
 The console shows a line as each stage starts and ends, progress bars, the results table, each distinct
 warning once and the final hints; everything else (library output, warnings, child processes, native output)
@@ -23,6 +24,7 @@ import draccus
 from lerobot_scvla.pipeline.console import console_session, echo, reported
 from lerobot_scvla.pipeline.stage import RunContext, registered_stages, run_stages
 from lerobot_scvla.pipeline.stages.build import BuildStageConfig
+from lerobot_scvla.pipeline.stages.cpl import CPLStageConfig
 from lerobot_scvla.pipeline.stages.doctor import DoctorStageConfig
 from lerobot_scvla.pipeline.stages.evaluate import EvaluateStageConfig
 from lerobot_scvla.pipeline.stages.experts import ExpertsStageConfig
@@ -54,6 +56,7 @@ class DemoConfig:
     train: TrainStageConfig = field(default_factory=TrainStageConfig)
     experts: ExpertsStageConfig = field(default_factory=ExpertsStageConfig)
     evaluate: EvaluateStageConfig = field(default_factory=EvaluateStageConfig)
+    cpl: CPLStageConfig = field(default_factory=CPLStageConfig)
     visualize: VisualizeStageConfig = field(default_factory=VisualizeStageConfig)
 
 

@@ -1,3 +1,13 @@
 """Stage modules; importing them registers the stages (run order is each stage's ``order``)."""
 
-from lerobot_scvla.pipeline.stages import build, doctor, evaluate, experts, oracle, render, train, visualize  # noqa: F401
+from lerobot_scvla.pipeline.stages import (  # noqa: F401
+    build,
+    cpl,
+    doctor,
+    evaluate,
+    experts,
+    oracle,
+    render,
+    train,
+    visualize,
+)

@@ -1,0 +1,113 @@
+"""CPL end to end: ``scvla-cpl`` with lerobot-eval rollouts; a run SIGKILLed mid-round that resumes."""
+
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from lerobot_scvla.cpl.checkpoints import checkpoint_ema, normalizer_stats, same_stats
+from lerobot_scvla.policy.train import offline_env
+from tests.conftest import REPO, venv_command
+from tests.cpl.scripted import IMAGE_SIZE
+
+
+def _flags(base: Path, out: Path) -> list[str]:
+    return [
+        f"--policy.path={base}", f"--output_dir={out}", "--rounds=2", "--samples_per_update=3",
+        "--steps_per_update=3", "--batch_size=2", "--warmup_steps=1", "--scenes.task=Box",
+        "--scenes.per_category=2", "--scenes.test_b=false", f"--scenes.image_size={IMAGE_SIZE}",
+    ]  # fmt: skip
+
+
+def _buffer(out: Path) -> list[tuple]:
+    rows = []
+    for shard in sorted((out / "buffer" / "shards").iterdir()):
+        for s in json.loads((shard / "cpl_samples.json").read_text()):
+            rows.append((s["round"], s["category"], s["scene_index"], s["attempt"], tuple(s["pose"])))
+    return rows
+
+
+@pytest.mark.slow
+def test_scvla_cpl_runs_lerobot_eval_rollouts(cpl_base, tmp_path, render_device):
+    out = tmp_path / "cli"
+    cmd = [venv_command("scvla-cpl"), *_flags(cpl_base, out), "--rounds=1", "--scenes.per_category=1",
+           "--max_corrections=1", "--expert=depth", "--correct_with=candidate"]  # fmt: skip
+    proc = subprocess.run(cmd, capture_output=True, text=True, env=offline_env(), cwd=REPO, timeout=900)
+    assert proc.returncode == 0, (proc.stdout + proc.stderr)[-4000:]
+    results = json.loads((out / "rounds.json").read_text())
+    assert [r["round"] for r in results["rounds"]] == [0, 1]
+    r1 = results["rounds"][1]
+    assert r1["rollout"]["episodes"] == 1 and r1["eval"]["test"]["n_episodes"] == 1
+    assert "expert_calls_per_episode" in r1["rollout"] and "carried" in results["table"]
+    env_log = out / "rounds" / "round_001" / "rollout_env.jsonl"
+    assert env_log.is_file() and (out / "rounds" / "round_001" / "rollout_policy.jsonl").is_file()
+
+
+def _running(fragment: str) -> bool:
+    """Whether a process whose command line contains ``fragment`` runs (read from /proc)."""
+    for cmdline in Path("/proc").glob("[0-9]*/cmdline"):
+        try:
+            if fragment in cmdline.read_bytes().replace(b"\0", b" ").decode(errors="replace"):
+                return True
+        except OSError:
+            continue
+    return False
+
+
+def _run_scripted(base: Path, out: Path, kill_when: str | None = None) -> subprocess.CompletedProcess | None:
+    cmd = [sys.executable, "-m", "tests.cpl.scripted", *_flags(base, out)]
+    proc = subprocess.Popen(
+        cmd, cwd=REPO, env=offline_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+        start_new_session=True,
+    )  # fmt: skip
+    if kill_when is None:
+        stdout, _ = proc.communicate(timeout=900)
+        assert proc.returncode == 0, stdout.decode()[-4000:]
+        return None
+    deadline = time.monotonic() + 900
+    while not _running(str(out / kill_when)):
+        assert proc.poll() is None, proc.stdout.read().decode()[-4000:]  # type: ignore[union-attr]
+        assert time.monotonic() < deadline
+        time.sleep(0.1)
+    time.sleep(1.0)  # lerobot-train is still importing torch and LeRobot: well inside it
+    os.killpg(proc.pid, signal.SIGKILL)  # the whole job: CPL and its lerobot-train child
+    proc.wait()
+    return None
+
+
+@pytest.mark.slow
+def test_sigkill_mid_round_then_rerun_matches_an_uninterrupted_run(cpl_base, tmp_path, render_device):
+    whole, killed = tmp_path / "whole", tmp_path / "killed"
+    _run_scripted(cpl_base, whole)
+    _run_scripted(cpl_base, killed, kill_when="rounds/round_002/train-")  # a lerobot-train of round 2
+    assert not (killed / "rounds" / "round_002" / "round.json").exists()
+    assert not (killed / "checkpoints" / "round_002").exists()
+    _run_scripted(cpl_base, killed)  # the same command again
+
+    for out in (whole, killed):
+        results = json.loads((out / "rounds.json").read_text())
+        rows = results["rounds"]
+        assert [r["round"] for r in rows] == [0, 1, 2]
+        # 2 samples < K = 3 in round 1: carried over; round 2 fine-tunes on all 4.
+        assert (rows[1]["updated"], rows[1]["carried_over"], rows[1]["samples_gained"]) == (False, 2, 2)
+        assert (rows[2]["updated"], rows[2]["train_samples"], rows[2]["buffer_samples"]) == (True, 4, 4)
+        assert rows[1]["checkpoint"] == str(out / "checkpoints" / "round_000")
+        ckpt = out / "checkpoints" / "round_002"
+        # The base's statistics survive lerobot-train (which would take the buffer's own)...
+        assert same_stats(normalizer_stats(ckpt), normalizer_stats(cpl_base), "action")
+        own = json.loads(
+            (out / "buffer" / "shards" / "shard-00001" / "data" / "meta" / "stats.json").read_text()
+        )
+        assert own["action"]["max"] != normalizer_stats(cpl_base)["action"]["max"]
+        # ... and the EMA started at the base and took one step per optimizer step of the fine-tune.
+        assert checkpoint_ema(out / "checkpoints" / "round_000")["num_updates"] == 0
+        assert checkpoint_ema(ckpt) == {"decay": 0.999, "initialized": True, "num_updates": 3}
+        assert not list((out / "rounds" / "round_002").glob("train-*"))
+    assert _buffer(killed) == _buffer(whole) and len(_buffer(whole)) == 4
