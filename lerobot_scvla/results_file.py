@@ -27,7 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from lerobot_scvla.rollout_log import EnvAttemptRecord, read_records
+from lerobot_scvla.dataset_io import write_json_atomic
+from lerobot_scvla.rollout_log import env_episodes, read_records
 
 RESULTS_VERSION = 1
 
@@ -97,12 +98,9 @@ class ResultsFile:
         raise KeyError(f"No run {name!r} in {self.title!r}; runs: {', '.join(r.name for r in self.runs)}.")
 
     def save(self, path: str | Path) -> Path:
-        """Writes the file (indented JSON, one episode per line's worth of keys), atomically."""
+        """Writes the file (indented JSON), atomically."""
         path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_suffix(path.suffix + ".tmp")
-        tmp.write_text(json.dumps(asdict(self), indent=1) + "\n")
-        tmp.replace(path)
+        write_json_atomic(path, asdict(self))
         return path
 
     @classmethod
@@ -125,18 +123,16 @@ class ResultsFile:
 
 
 def episodes_from_env_log(env_log: str | Path) -> list[EpisodeOutcome]:
-    """Per-episode outcomes from an env rollout log (an episode starts at attempt 0)."""
-    episodes: list[EpisodeOutcome] = []
-    for r in read_records(env_log):
-        if not isinstance(r, EnvAttemptRecord):
-            continue
-        if r.attempt == 0 or not episodes:
-            episodes.append(EpisodeOutcome(r.category, r.scene_index, False, 0))
-        ep = episodes[-1]
-        if not r.stopped:
-            ep.attempts += 1
-        ep.success = ep.success or r.success
-    return episodes
+    """Per-episode outcomes from an env rollout log (:func:`lerobot_scvla.rollout_log.env_episodes`)."""
+    return [
+        EpisodeOutcome(
+            ep[0].category,
+            ep[0].scene_index,
+            any(r.success for r in ep),
+            sum(1 for r in ep if not r.stopped),
+        )
+        for ep in env_episodes(read_records(env_log))
+    ]
 
 
 def provenance(repo: str | Path | None = None) -> dict[str, Any]:

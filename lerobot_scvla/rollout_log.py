@@ -176,3 +176,19 @@ def join_records(records: Iterable[Record]) -> list[JoinedAttempt]:
             pol[key] = rec
     keys = sorted(set(env) | set(pol))
     return [JoinedAttempt(k[0], k[1], env.get(k), pol.get(k)) for k in keys]
+
+
+def env_episodes(records: Iterable[Record]) -> list[list[EnvAttemptRecord]]:
+    """The env records of a log grouped into episodes, in log order.
+
+    Attempt 0 starts an episode; a first record of a later attempt (a log that begins mid-episode) starts
+    one too. Policy records are ignored.
+    """
+    episodes: list[list[EnvAttemptRecord]] = []
+    for rec in records:
+        if not isinstance(rec, EnvAttemptRecord):
+            continue
+        if rec.attempt == 0 or not episodes:
+            episodes.append([])
+        episodes[-1].append(rec)
+    return episodes

@@ -36,18 +36,9 @@ def test_scvla_config_registered_and_defaults():
     ],
 )
 def test_scvla_block_flags_are_checked(flags, message):
-    from lerobot_scvla.experts.configuration_experts import ExpertsConfig
-    from lerobot_scvla.policy import configuration_blocks as blocks
+    from lerobot_scvla.policy.configuration_scvla import config_blocks
 
-    types = {
-        "slow": blocks.SlowSystemConfig,
-        "ablations": blocks.AblationsConfig,
-        "adapters": blocks.AdaptersConfig,
-        "tiny": blocks.TinyBackboneConfig,
-        "hf": blocks.HFBackboneConfig,
-        "experts": ExpertsConfig,
-        "cofinetune": blocks.CoFinetuneConfig,
-    }
+    types = config_blocks()
     block, values = flags
     with pytest.raises(ValueError, match=message):
         SCVLAConfig(device="cpu", **{block: types[block](**values)})

@@ -10,20 +10,13 @@ import lerobot_scvla.pipeline.stages  # noqa: F401  (registers the main job's st
 from lerobot_scvla.pipeline.stage import RunContext, registered_stages, run_stages
 from tests.conftest import venv_command
 
+STAGES = ["doctor", "render", "oracle", "build", "train", "experts", "evaluate", "cpl", "visualize"]
+"""The main job's stages, in run order."""
+
 
 def test_stages_are_registered_in_order():
     names = [s.name for s in registered_stages()]
-    assert names == [
-        "doctor",
-        "render",
-        "oracle",
-        "build",
-        "train",
-        "experts",
-        "evaluate",
-        "cpl",
-        "visualize",
-    ]
+    assert names == STAGES
 
 
 def test_unknown_stage_is_an_error(tmp_path):
@@ -76,17 +69,7 @@ def test_demo_runs_its_stages(tmp_path, render_device):
     out = subprocess.run(cmd, capture_output=True, text=True, timeout=1500)
     assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
     summary = json.loads((tmp_path / "summary.json").read_text())
-    assert set(summary) == {
-        "doctor",
-        "render",
-        "oracle",
-        "build",
-        "train",
-        "experts",
-        "evaluate",
-        "cpl",
-        "visualize",
-    }
+    assert set(summary) == set(STAGES)
     assert (Path(summary["experts"]["expert_path"]) / "model.safetensors").is_file()
     from PIL import Image
 

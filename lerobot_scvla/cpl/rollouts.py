@@ -13,7 +13,7 @@ from typing import Any
 
 from lerobot_scvla.categories import SEEN_CATEGORIES
 from lerobot_scvla.eval_runner import EnvFlags, run_lerobot_eval
-from lerobot_scvla.rollout_log import EnvAttemptRecord, read_records
+from lerobot_scvla.rollout_log import env_episodes, read_records
 
 
 @dataclass
@@ -54,15 +54,11 @@ def rollout_figures(env_log: Path) -> dict[str, Any]:
     """
     episodes: list[tuple[str, bool, bool]] = []  # (category, first attempt succeeded, any succeeded)
     if env_log.is_file():
-        for rec in read_records(env_log):
-            if not isinstance(rec, EnvAttemptRecord):
+        for ep in env_episodes(read_records(env_log)):
+            if ep[0].attempt != 0:  # a log that begins mid-episode: not a whole episode
                 continue
-            ok = rec.success and not rec.stopped
-            if rec.attempt == 0:
-                episodes.append((rec.category, ok, ok))
-            elif episodes:
-                cat, first, anyone = episodes[-1]
-                episodes[-1] = (cat, first, anyone or ok)
+            ok = [r.success and not r.stopped for r in ep]
+            episodes.append((ep[0].category, ok[0], any(ok)))
     out: dict[str, Any] = {"episodes": len(episodes)}
     for name, index in (("fast", 1), ("fast_slow", 2)):
         per: dict[str, list[bool]] = {}

@@ -17,11 +17,12 @@ from __future__ import annotations
 import argparse
 import json
 import logging
-import os
 import shutil
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+
+from lerobot_scvla.dataset_io import write_json_atomic
 
 TINY = "tiny"
 
@@ -150,7 +151,7 @@ def migrate_checkpoint(folder: str | Path) -> bool:
         backup = folder / "config.flat.json"
         if not backup.exists():
             shutil.copy2(config_file, backup)
-        _write_json(config_file, migrate_flat_config(raw))
+        write_json_atomic(config_file, migrate_flat_config(raw))
         changed = True
     train_file = folder / "train_config.json"
     if train_file.is_file():
@@ -158,15 +159,9 @@ def migrate_checkpoint(folder: str | Path) -> bool:
         policy = train.get("policy")
         if isinstance(policy, dict) and is_flat_config(policy):
             train["policy"] = migrate_flat_config(policy)
-            _write_json(train_file, train)
+            write_json_atomic(train_file, train)
             changed = True
     return changed
-
-
-def _write_json(path: Path, data: dict[str, Any]) -> None:
-    tmp = path.with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(data, indent=4) + "\n")
-    os.replace(tmp, path)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

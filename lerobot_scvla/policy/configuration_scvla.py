@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import json
 import tempfile
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, get_type_hints
 
 from huggingface_hub.constants import CONFIG_NAME
 from lerobot.configs import FeatureType, NormalizationMode, PreTrainedConfig
@@ -176,3 +176,9 @@ def _config_file(pretrained_name_or_path: str | Path, hub: dict[str, Any]) -> Pa
             **{k: hub[k] for k in keys if hub.get(k) is not None},
         )
     )
+
+
+def config_blocks() -> dict[str, type]:
+    """``{block name: its dataclass}`` of :class:`SCVLAConfig` (``tiny``, ``hf``, ``adapters``, ...)."""
+    hints = get_type_hints(SCVLAConfig)
+    return {f.name: hints[f.name] for f in fields(SCVLAConfig) if is_dataclass(hints[f.name])}

@@ -35,26 +35,9 @@ SMALL_TINY = dict(
 
 def small_config(**overrides):
     """A small SC-VLA config: fields as keywords, blocks as dicts (``slow={"max_corrections": 1}``)."""
-    from lerobot_scvla.experts.configuration_experts import ExpertsConfig
-    from lerobot_scvla.policy.configuration_blocks import (
-        AblationsConfig,
-        AdaptersConfig,
-        CoFinetuneConfig,
-        HFBackboneConfig,
-        SlowSystemConfig,
-        TinyBackboneConfig,
-    )
-    from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
+    from lerobot_scvla.policy.configuration_scvla import SCVLAConfig, config_blocks
 
-    block_types = {
-        "tiny": TinyBackboneConfig,
-        "hf": HFBackboneConfig,
-        "adapters": AdaptersConfig,
-        "cofinetune": CoFinetuneConfig,
-        "slow": SlowSystemConfig,
-        "experts": ExpertsConfig,
-        "ablations": AblationsConfig,
-    }
+    block_types = config_blocks()
     blocks: dict[str, dict] = {"tiny": dict(SMALL_TINY), "adapters": {"rank": 4}}
     top = dict(device="cpu", push_to_hub=False, image_size=IMAGE_SIZE)
     for key, value in overrides.items():
