@@ -4,7 +4,8 @@ Simple experts behind the :class:`~lerobot_scvla.experts.base.Expert` interface,
 the camera (the real experts are :mod:`lerobot_scvla.experts.learned`'s):
 
 * ``depth`` (:class:`DepthSurfaceExpert`): contact points on the depth surface around the failed contact
-  point, with ``up = -(surface normal)`` estimated from the depth map. Position errors move the point
+  point (off the support plane: :mod:`lerobot_scvla.experts.support`), with ``up = -(surface normal)``
+  estimated from the depth map. Position errors move the point
   (rings around the failed pixel) and keep the failed orientation; rotation errors keep the point (within
   the paper's 5-pixel box) and take the local normal; ``both`` does both.
 * ``repeat`` (:class:`RepeatExpert`): the failed pose itself (a baseline: correction without feedback).
@@ -22,6 +23,7 @@ from numpy.typing import NDArray
 from lerobot_scvla import pose as pose_lib
 from lerobot_scvla.camera import back_project, normal_map
 from lerobot_scvla.experts.base import Expert, ExpertFeedback, ExpertObservation
+from lerobot_scvla.experts.support import support_mask
 from lerobot_scvla.rollout_log import ExpertCall
 from lerobot_scvla.schema import FailureCause
 
@@ -93,7 +95,7 @@ class DepthSurfaceExpert(Expert):
         h, w = depth.shape
         points = point_map(depth, obs.intrinsics)
         normals = normal_map(points)
-        valid = np.isfinite(depth) & (depth > 0)
+        valid = np.isfinite(depth) & (depth > 0) & ~support_mask(depth, obs.intrinsics, obs.extrinsics)
         if not valid.any():
             return RepeatExpert().propose(cause, obs, failed, n)
         u0, v0 = self._failed_pixel(failed, obs.intrinsics, w, h)

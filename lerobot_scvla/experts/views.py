@@ -16,6 +16,7 @@ import torch
 from numpy.typing import NDArray
 
 from lerobot_scvla.camera import back_project, normal_map
+from lerobot_scvla.experts.support import support_mask
 from lerobot_scvla.pose import project_point
 
 if TYPE_CHECKING:
@@ -123,9 +124,14 @@ class RGBDView:
         return int(self.depth.shape[1])
 
     @cached_property
+    def support(self) -> NDArray[np.bool_]:
+        """``(H, W)`` pixels on the support plane, floor or table (:mod:`lerobot_scvla.experts.support`)."""
+        return support_mask(self.depth, self.intrinsics, self.extrinsics)
+
+    @cached_property
     def valid(self) -> NDArray[np.bool_]:
-        """``(H, W)`` pixels with a depth return (the object, in our scenes: the background is empty)."""
-        return self.depth > 0
+        """``(H, W)`` pixels on the object: a depth return that is not on the support plane."""
+        return (self.depth > 0) & ~self.support
 
     @cached_property
     def points(self) -> NDArray[np.float64]:

@@ -58,6 +58,7 @@ __all__ = [
     "link_mask",
     "region_rects",
     "sample_contacts",
+    "scene_raycast",
     "sample_contacts_camera",
     "target_normal",
     "visible",
@@ -134,11 +135,40 @@ def in_region(
 
 
 def approach_hits(spec: SceneSpec, poses_world: ArrayLike) -> RayHits:
-    """Where the gripper's approach along ``up`` first touches the scene, for world-frame poses ``(N, 9)``."""
+    """Where the gripper's approach along ``up`` first touches the scene, for world-frame poses ``(N, 9)``.
+
+    The floor stops the ray like the object does; a floor contact has ``link == NO_LINK`` (nothing movable).
+    """
     pw = np.atleast_2d(np.asarray(poses_world, dtype=np.float64))
     s = spec.suction
     origins = pw[:, POINT] - s.approach_backoff * pw[:, UP]
-    return raycast(posed_geometry(spec), origins, pw[:, UP], s.approach_backoff + s.approach_overshoot)
+    return scene_raycast(spec, origins, pw[:, UP], s.approach_backoff + s.approach_overshoot)
+
+
+def scene_raycast(
+    spec: SceneSpec, origins: ArrayLike, directions: ArrayLike, max_distance: ArrayLike = np.inf
+) -> RayHits:
+    """First hits of world-frame rays on the object at its initial state or on the floor.
+
+    :func:`lerobot_scvla.sim.geometry.raycast` over the object, with the floor's plane in front of what lies
+    beyond it: a floor hit has ``link == NO_LINK`` and a finite distance (PhysX's scene query in the world
+    sees the same).
+    """
+    d = np.atleast_2d(np.asarray(directions, dtype=np.float64))
+    o = np.broadcast_to(np.asarray(origins, dtype=np.float64), d.shape)
+    reach = np.broadcast_to(np.asarray(max_distance, dtype=np.float64), (d.shape[0],))
+    hits = raycast(posed_geometry(spec), o, d, reach)
+    on_floor = spec.floor.ray_distance(o, d)
+    floor = (on_floor < hits.distance) & (on_floor <= reach)
+    if not floor.any():
+        return hits
+    up = np.where(o[:, 2:] >= spec.floor.height, 1.0, -1.0) * np.array([0.0, 0.0, 1.0])  # top or underside
+    return RayHits(
+        distance=np.where(floor, on_floor, hits.distance),
+        point=np.where(floor[:, None], o + np.where(floor, on_floor, 0.0)[:, None] * d, hits.point),
+        normal=np.where(floor[:, None], up, hits.normal),
+        link=np.where(floor, NO_LINK, hits.link),
+    )
 
 
 @dataclass(frozen=True)

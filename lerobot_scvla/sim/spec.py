@@ -9,6 +9,7 @@ the benchmark protocol (paper, Appendix "Sapien Dataset variation"):
 * ``key.view_rng()``: the object's yaw about the world z axis, the camera (4.5–5.5 object radii from the
   object centre, azimuth in [-45°, 45°] about the object's front, elevation in [30°, 60°], looking at the
   centre) and the lighting.
+* ``key.action_rng("floor")``: the floor's tone (:mod:`lerobot_scvla.sim.floor`), just below the object.
 
 The world builds exactly this; the labels and the oracle read it, so they need no simulator.
 """
@@ -21,6 +22,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from lerobot_scvla.scenes import PROCEDURAL, SceneKey
+from lerobot_scvla.sim.floor import FloorSpec, make_floor
 from lerobot_scvla.sim.objects import OBJECT_RADIUS, ObjectDescription, Part
 from lerobot_scvla.sim.objects.base import Colour, Vec3
 from lerobot_scvla.sim.sources import object_source
@@ -123,6 +125,7 @@ class SceneSpec:
         yaw: the object's rotation about the world z axis (radians); the object frame's origin is the world's.
         camera: the camera.
         lighting: the lights.
+        floor: the floor under the object (:mod:`lerobot_scvla.sim.floor`).
         suction: the gripper's parameters (the labels use the same approach geometry as the world).
     """
 
@@ -134,6 +137,7 @@ class SceneSpec:
     yaw: float
     camera: CameraSpec
     lighting: Lighting
+    floor: FloorSpec
     suction: SuctionConfig = field(default=DEFAULT_SUCTION)
 
     @property
@@ -221,4 +225,5 @@ def make_scene_spec(
     pos = dist * np.array([np.cos(el) * np.cos(az), np.cos(el) * np.sin(az), np.sin(el)])
     camera = look_at_camera(pos, np.zeros(3), width, height)
     lighting = _lighting(vrng)
-    return SceneSpec(key, obj, target, qpos, frac, yaw, camera, lighting, suction or DEFAULT_SUCTION)
+    floor = make_floor(key, obj)
+    return SceneSpec(key, obj, target, qpos, frac, yaw, camera, lighting, floor, suction or DEFAULT_SUCTION)

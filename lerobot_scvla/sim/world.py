@@ -1,4 +1,4 @@
-"""The SAPIEN world: one Scene per process, an articulated object per scene, a floating suction gripper.
+"""The SAPIEN world: one Scene per process, an articulated object on a floor, a floating suction gripper.
 
 :class:`SapienWorld` owns ONE SAPIEN Scene (with a camera and lights in render mode, or physics only) and
 keeps it across scenes; :meth:`SapienWorld.load` rebuilds only the articulation. Use :func:`get_world` for the
@@ -26,6 +26,7 @@ from numpy.typing import ArrayLike, NDArray
 from lerobot_scvla.camera import DEFAULT_IMAGE_SIZE
 from lerobot_scvla.pose import angle_deg, camera_to_world, is_stop, orthonormalize
 from lerobot_scvla.scenes import PROCEDURAL, SceneKey
+from lerobot_scvla.sim.floor import FLOOR_HALF_EXTENT, FLOOR_THICKNESS, FloorSpec
 from lerobot_scvla.sim.geometry import BASE_LINK, NO_LINK
 from lerobot_scvla.sim.objects import Box, Cylinder, Primitive
 from lerobot_scvla.sim.objects.mesh import SHARED_VISUAL, Mesh, unit_cylinder_obj
@@ -149,6 +150,7 @@ class SapienWorld:
         self._link_index: dict[int, int] = {}
         self._seg_lut: NDArray[np.int32] = np.full(1, NO_LINK, dtype=np.int32)
         self._weld: Any = None
+        self._floor: Any = None
         self._spec: SceneSpec | None = None
         self._dirty = False
 
@@ -268,6 +270,7 @@ class SapienWorld:
             raise RuntimeError(f"Link order {names} differs from the description's {expected}.")
         self._link_index = {lk.entity.per_scene_id: i - 1 for i, lk in enumerate(links)}
         self._spec = spec
+        self._build_floor(spec.floor)
         if self.render_enabled:
             self._apply_view(spec)
             ids = [lk.entity.per_scene_id for lk in links] + [self.gripper.per_scene_id]
@@ -278,6 +281,21 @@ class SapienWorld:
             self._seg_lut = lut
         self._reset_state()
         return spec
+
+    def _build_floor(self, floor: FloorSpec) -> None:
+        """A static slab whose top is ``floor.height``: seen by the camera and the approach ray only."""
+        sapien = self._sapien
+        if self._floor is not None:
+            self.scene.remove_entity(self._floor)
+        half = [FLOOR_HALF_EXTENT, FLOOR_HALF_EXTENT, FLOOR_THICKNESS / 2.0]
+        pose = sapien.Pose([0.0, 0.0, floor.height - FLOOR_THICKNESS / 2.0])
+        b = self.scene.create_actor_builder()
+        b.collision_groups = [0, 0, 0, 0]  # collides with nothing; ray queries still see it
+        b.add_box_collision(pose, half)
+        if self.render_enabled:
+            material = sapien.render.RenderMaterial(base_color=[*floor.colour, 1.0], roughness=0.9)
+            b.add_box_visual(pose, half, material)
+        self._floor = b.build_static(name="floor")
 
     def _apply_view(self, spec: SceneSpec) -> None:
         sapien = self._sapien
@@ -403,10 +421,11 @@ class SapienWorld:
         contact = np.full(3, np.nan)
         rot = np.stack([fwd, np.cross(up, fwd), up], axis=1)
         if hit is not None:
-            touched = self._link_index.get(hit.component.entity.per_scene_id, NO_LINK)
+            touched = self._link_index.get(hit.component.entity.per_scene_id, NO_LINK)  # the floor: NO_LINK
             name = self._links[touched + 1].name if touched != NO_LINK else None
             contact = np.asarray(hit.position, dtype=np.float64)
-            sealed = bool(angle_deg(up, -np.asarray(hit.normal, dtype=np.float64)) <= s.seal_angle_deg)
+            facing = angle_deg(up, -np.asarray(hit.normal, dtype=np.float64)) <= s.seal_angle_deg
+            sealed = bool(touched != NO_LINK and facing)
         self._dirty = True
         steps, step_seconds = 0, 0.0
         if hit is None or not sealed:
@@ -453,8 +472,11 @@ class SapienWorld:
         )
 
     def close(self) -> None:
-        """Drops the articulation (the Scene itself lives until the process ends)."""
+        """Drops the articulation and the floor (the Scene itself lives until the process ends)."""
         self._remove_weld()
+        if self._floor is not None:
+            self.scene.remove_entity(self._floor)
+            self._floor = None
         if self._articulation is not None:
             self.scene.remove_articulation(self._articulation)
             self._articulation = None

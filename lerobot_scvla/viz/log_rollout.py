@@ -190,12 +190,12 @@ def _assets_kw(assets: str) -> dict[str, str]:
 
 
 def _raycast_depth(spec) -> NDArray[np.float32]:
-    """Depth along the camera z axis by ray casting the scene's primitives (no render device needed)."""
-    from lerobot_scvla.sim.geometry import posed_geometry, raycast
+    """Depth along the camera z axis by ray casting the object and the floor (no render device needed)."""
+    from lerobot_scvla.sim.labels import scene_raycast
 
     cam = spec.camera
     dirs, origin = cam.pixel_rays()
-    hits = raycast(posed_geometry(spec), origin, dirs.reshape(-1, 3))
+    hits = scene_raycast(spec, origin, dirs.reshape(-1, 3))
     z_axis = cam.rotation[2]
     depth = np.where(np.isfinite(hits.distance), hits.distance * (dirs.reshape(-1, 3) @ z_axis), 0.0)
     return depth.reshape(cam.height, cam.width).astype(np.float32)

@@ -7,6 +7,7 @@ import pytest
 
 from lerobot_scvla.scenes import SceneKey
 from lerobot_scvla.sim.geometry import BASE_LINK, NO_LINK, PosedGeometry, posed_geometry, raycast
+from lerobot_scvla.sim.labels import scene_raycast
 from lerobot_scvla.sim.spec import make_scene_spec
 
 from .conftest import CATEGORIES
@@ -46,17 +47,16 @@ def test_cylinder_side_and_cap():
 
 @pytest.mark.parametrize("category", CATEGORIES)
 def test_agrees_with_physx(physics_world, category):
-    """Random rays towards the object: same first link and distance as PhysX's scene query."""
+    """Random rays towards the object: same first link (or the floor) and distance as PhysX's scene query."""
     rng = np.random.default_rng(0)
     for i in range(2):
         spec = physics_world.load(SceneKey(category, "train", 0, i))
-        g = posed_geometry(spec)
         origins = rng.normal(size=(150, 3))
         origins = 3.0 * origins / np.linalg.norm(origins, axis=1, keepdims=True)
         targets = rng.uniform(-0.7, 0.7, size=(150, 3))
         dirs = targets - origins
         dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
-        hits = raycast(g, origins, dirs, 6.0)
+        hits = scene_raycast(spec, origins, dirs, 6.0)
         agree = 0
         for k in range(len(origins)):
             ph = physics_world.scene.physx_system.raycast(
@@ -65,8 +65,8 @@ def test_agrees_with_physx(physics_world, category):
             if ph is None:
                 agree += hits.link[k] == NO_LINK
                 continue
-            names = [lk.name for lk in physics_world.links]
-            link = names.index(ph.component.entity.name) - 1
+            name = ph.component.entity.name
+            link = NO_LINK if name == "floor" else [lk.name for lk in physics_world.links].index(name) - 1
             agree += hits.link[k] == link and abs(hits.distance[k] - ph.distance) < 2e-3
         assert agree >= 0.98 * len(origins)
 

@@ -254,8 +254,9 @@ def test_oracle_opens_every_part(tmp_path, physics_world):
 
 
 def test_labels_agree_with_physx_rays(tmp_path, physics_world):
-    """The labels ray-cast the same convex hulls PhysX collides with."""
-    from lerobot_scvla.sim.geometry import NO_LINK, posed_geometry, raycast
+    """The labels ray-cast the same convex hulls (and floor) PhysX collides with."""
+    from lerobot_scvla.sim.geometry import NO_LINK
+    from lerobot_scvla.sim.labels import scene_raycast
 
     folder = tmp_path / _id_in("StorageFurniture", "train")
     write_cabinet(folder)
@@ -265,8 +266,8 @@ def test_labels_agree_with_physx_rays(tmp_path, physics_world):
     origins = 3.0 * origins / np.linalg.norm(origins, axis=1, keepdims=True)
     dirs = rng.uniform(-0.7, 0.7, size=(200, 3)) - origins
     dirs /= np.linalg.norm(dirs, axis=1, keepdims=True)
-    hits = raycast(posed_geometry(spec), origins, dirs, 6.0)
-    names = [lk.name for lk in physics_world._links]
+    hits = scene_raycast(spec, origins, dirs, 6.0)
+    names = [lk.name for lk in physics_world.links]
     agree = 0
     for k in range(200):
         ph = physics_world.scene.physx_system.raycast(
@@ -275,7 +276,8 @@ def test_labels_agree_with_physx_rays(tmp_path, physics_world):
         if ph is None:
             agree += hits.link[k] == NO_LINK
             continue
-        link = names.index(ph.component.entity.name) - 1
+        name = ph.component.entity.name
+        link = NO_LINK if name == "floor" else names.index(name) - 1
         agree += hits.link[k] == link and abs(hits.distance[k] - ph.distance) < 2e-3
     assert agree >= 0.98 * 200
 

@@ -7,7 +7,7 @@ import pytest
 
 from lerobot_scvla.scenes import SceneKey
 from lerobot_scvla.sim import labels
-from lerobot_scvla.sim.geometry import NO_LINK, posed_geometry, raycast
+from lerobot_scvla.sim.geometry import NO_LINK
 from lerobot_scvla.sim.oracle import oracle_pose
 
 from .conftest import CATEGORIES
@@ -29,15 +29,16 @@ def test_rgbd_224_is_not_blank(render_world, category):
     assert obs.rgb.shape == (224, 224, 3) and obs.rgb.dtype == np.uint8
     assert obs.depth.shape == (224, 224, 1) and obs.depth.dtype == np.float32
     assert obs.intrinsics.shape == (3, 3) and obs.extrinsics.shape == (3, 4)
-    hit = obs.depth[..., 0] > 0
+    hit = obs.segmentation >= labels.BASE_LINK  # the object's pixels; the rest is floor
     assert 0.03 < hit.mean() < 0.9
+    assert (obs.depth[..., 0] > 0).all(), "the floor fills the background: every pixel has depth"
     assert 3.0 < obs.depth[hit].min() < obs.depth[hit].max() < 7.0
     assert obs.rgb[hit].std() > 3 and np.abs(obs.rgb[hit].mean(0) - obs.rgb[~hit].mean(0)).max() > 3
 
 
 @pytest.mark.parametrize("category", CATEGORIES)
 def test_depth_back_projects_onto_the_object(render_world, category):
-    """A pixel's depth, back-projected with the intrinsics and extrinsics, lies on the object's surface."""
+    """A pixel's depth, back-projected with the intrinsics and extrinsics, lies on the object or the floor."""
     spec = render_world.load(SceneKey(category, "test", 0, 1))
     obs = render_world.render()
     k, ext = obs.intrinsics.astype(np.float64), obs.extrinsics.astype(np.float64)
@@ -51,7 +52,7 @@ def test_depth_back_projects_onto_the_object(render_world, category):
     p_world = ((z[:, None] * (pix @ np.linalg.inv(k).T)) - t) @ rot  # R^T (p_cam - t)
     ray = p_world - spec.camera.position
     dist = np.linalg.norm(ray, axis=1)
-    hits = raycast(posed_geometry(spec), spec.camera.position, ray / dist[:, None])
+    hits = labels.scene_raycast(spec, spec.camera.position, ray / dist[:, None])
     err = np.abs(hits.distance - dist)
     assert np.median(err) < 5e-3 and np.mean(err < 2e-2) > 0.97
     # Segmentation and the NumPy link mask agree.

@@ -73,7 +73,9 @@ def test_camera_pinhole_images_and_point_cloud(saved, rollout_logs):
     assert rrd.archetypes(f"/{paths.DEPTH}") == {"Pinhole", "DepthImage"}
     cloud = rrd[paths.CLOUD, "Points3D:positions"].array()
     assert cloud.ndim == 2 and cloud.shape[1] == 3 and 50 < len(cloud) <= SIZE * SIZE
-    assert np.linalg.norm(cloud, axis=1).max() < 2.5  # the object is at the origin, normalized to radius 1
+    floor = cloud[:, 2] < cloud[:, 2].min() + 1e-3  # the floor: one plane below the object
+    assert 0.1 < floor.mean() < 0.99
+    assert np.linalg.norm(cloud[~floor], axis=1).max() < 2.5  # the object is at the origin, radius 1
     aff = rrd[paths.AFFORDANCE_3D, "Points3D:positions"].array()
     assert 0 < len(aff) < len(cloud)
     assert rrd.archetypes(f"/{paths.AFFORDANCE_2D}") >= {"SegmentationImage"}
