@@ -1,6 +1,7 @@
 """The main job's stage machinery, and its render stage end to end."""
 
 import json
+import os
 import subprocess
 from pathlib import Path
 
@@ -132,3 +133,61 @@ def test_demo_runs_its_stages(tmp_path, render_device):
     rrd = Path(summary["visualize"]["rrd"])
     assert rrd.stat().st_size > 10_000 and Path(summary["visualize"]["png"]).is_file()
     assert f"rerun {rrd}" in out.stdout
+
+
+PARTNET_DEV = Path(__file__).resolve().parents[2] / "shared" / "partnet_dev"
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(not PARTNET_DEV.is_dir(), reason=f"{PARTNET_DEV} (PartNet objects) is absent")
+def test_demo_on_real_partnet_objects(tmp_path, render_device):
+    """``scvla-demo --assets=<PartNet-Mobility folder>``: every stage on real objects, lerobot-eval included.
+
+    The evaluate stage runs lerobot-eval with the SC-VLA checkpoint the train stage made on
+    ``--env.assets=../shared/partnet_dev`` (read in place, never copied).
+    """
+    from lerobot_scvla.rollout_log import EnvAttemptRecord, read_records
+    from lerobot_scvla.sim.partnet.cache import PARTNET_CACHE_ENV
+
+    cmd = [
+        venv_command("scvla-demo"),
+        f"--output_dir={tmp_path / 'run'}",
+        f"--assets={PARTNET_DEV}",
+        "--render.image_size=48",
+        "--oracle.scenes=2",
+        "--build.task=StorageFurniture,Box",
+        "--build.num_success=6",
+        "--build.num_failure=3",
+        "--build.corrections_per_failure=1",
+        "--build.image_size=48",
+        "--build.test_scenes=2",
+        "--build.test_num_success=0",
+        "--build.test_num_failure=0",
+        "--train.steps=8",
+        "--train.constant_steps=4",
+        "--train.act_steps=2",
+        "--train.batch_size=4",
+        "--experts.steps=2",
+        "--experts.batch_size=4",
+        "--evaluate.max_corrections=1",
+        "--evaluate.equal_budget=false",
+        "--evaluate.compare_both_experts=false",
+        "--evaluate.correct_with=[model]",
+        "--cpl.per_category=1",
+        "--cpl.samples_per_update=1",
+        "--cpl.steps_per_update=2",
+    ]
+    env = {**os.environ, PARTNET_CACHE_ENV: str(tmp_path / "partnet_cache")}
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=1500, env=env)
+    assert out.returncode == 0, out.stdout[-3000:] + out.stderr[-3000:]
+    summary = json.loads((tmp_path / "run" / "summary.json").read_text())
+    assert set(summary) == set(STAGES)
+    assert summary["build"]["assets"] == str(PARTNET_DEV)
+    assert set(summary["build"]["categories"]) == {"StorageFurniture", "Box"}
+    assert summary["oracle"]["min_success"] >= 0.9 and "Door" in summary["oracle"]["per_category"]
+    fast = summary["evaluate"]["SC-VLA fast"]
+    assert fast["n_episodes"] == 4 and set(fast["per_category"]) == {"StorageFurniture", "Box"}
+    records = [r for r in read_records(fast["env_log"]) if isinstance(r, EnvAttemptRecord)]
+    tasks = {r.task for r in records}
+    assert len(records) == 4 and tasks <= {"open the door", "open the drawer", "open the lid"}
+    assert Path(summary["visualize"]["rrd"]).is_file()

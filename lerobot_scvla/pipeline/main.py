@@ -5,7 +5,8 @@ train split) -> train (SC-VLA, the constant pose, LeRobot's ACT) -> experts (the
 -> evaluate (lerobot-eval on held-out test scenes: the baselines, the equal-budget baselines, fast and
 fast + slow) -> cpl (continuous policy learning rounds) -> visualize (a Rerun recording of one episode).
 Every size is a flag, e.g. ``scvla-demo --output_dir=outputs/demo --build.num_success=200
---train.steps=800`` or ``--stages='[doctor,render]'``.
+--train.steps=800`` or ``--stages='[doctor,render]'``; ``--assets=<folder>`` runs every stage on
+PartNet-Mobility objects instead of the procedural ones (docs/partnet.md).
 
 The console shows a line as each stage starts and ends, progress bars, the results table, each distinct
 warning once and the final hints; everything else (library output, warnings, child processes, native output)
@@ -32,6 +33,7 @@ from lerobot_scvla.pipeline.stages.oracle import OracleStageConfig
 from lerobot_scvla.pipeline.stages.render import RenderStageConfig
 from lerobot_scvla.pipeline.stages.train import TrainStageConfig
 from lerobot_scvla.pipeline.stages.visualize import VisualizeStageConfig
+from lerobot_scvla.scenes import PROCEDURAL, SceneFlags
 
 
 @dataclass
@@ -41,6 +43,9 @@ class DemoConfig:
     Attributes:
         output_dir: where every stage writes (``<output_dir>/<stage>/``) and ``summary.json``.
         stages: the stages to run (default: all, in order).
+        assets: ``procedural`` (the built-in generators) or a folder of PartNet-Mobility objects; every stage
+            draws its scenes from it (render, oracle, build, evaluate, cpl, visualize). Name the folder's
+            categories with ``--build.task`` (e.g. ``seen``: the seen categories the folder has).
         verbose: also print everything that goes to ``<output_dir>/log.txt`` on the console (library output,
             warnings, child processes); by default the console shows stage lines, progress bars, the results
             table, each distinct warning once and the final hints.
@@ -48,6 +53,7 @@ class DemoConfig:
 
     output_dir: Path = Path("outputs/demo")
     stages: list[str] = field(default_factory=lambda: [s.name for s in registered_stages()])
+    assets: str = PROCEDURAL
     verbose: bool = False
     doctor: DoctorStageConfig = field(default_factory=DoctorStageConfig)
     render: RenderStageConfig = field(default_factory=RenderStageConfig)
@@ -64,12 +70,13 @@ class DemoConfig:
 def demo(cfg: DemoConfig) -> RunContext:
     """Runs the main job."""
     cfg.output_dir = Path(cfg.output_dir)
+    SceneFlags(task="all", assets=cfg.assets)  # a bad --assets fails here, naming the flag, before any stage
     cfg.output_dir.mkdir(parents=True, exist_ok=True)
     log_path = cfg.output_dir / "log.txt"
     with console_session(log_path, verbose=cfg.verbose, name="scvla-demo"):
         logging.getLogger(__name__).info("scvla-demo %s", shlex.join(sys.argv[1:]))
         logging.getLogger(__name__).info("config:\n%s", draccus.dump(cfg))
-        ctx = run_stages(cfg, cfg.stages, RunContext(cfg.output_dir), log=echo)
+        ctx = run_stages(cfg, cfg.stages, RunContext(cfg.output_dir, assets=cfg.assets), log=echo)
         rrd = (ctx.results.get("visualize") or {}).get("rrd")
         if rrd:
             from lerobot_scvla.viz import how_to_open

@@ -30,10 +30,12 @@ class RunContext:
 
     Attributes:
         output_dir: the run's folder; each stage writes under ``output_dir / <stage name>``.
+        assets: where every stage's scenes come from: ``procedural`` or a folder of PartNet-Mobility objects.
         results: each finished stage's returned figures and paths, by stage name.
     """
 
     output_dir: Path
+    assets: str = "procedural"
     results: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     def stage_dir(self, name: str) -> Path:

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from lerobot_scvla.scenes import SceneKey
+from lerobot_scvla.scenes import PROCEDURAL, SceneKey
 from lerobot_scvla.sim.labels import sample_contacts_camera
 from lerobot_scvla.sim.spec import SceneSpec
 
@@ -60,16 +60,18 @@ def oracle_success(
     split: str = "test",
     seed: int = 0,
     on_scene: Callable[[int], None] | None = None,
+    assets: str = PROCEDURAL,
 ) -> dict[str, tuple[int, float]]:
     """Per category: ``(scenes, success rate)`` of the scripted oracle on scenes ``0 .. scenes-1``.
 
-    ``on_scene`` (e.g. a progress bar's ``update``) is called with ``1`` after each scene.
+    ``on_scene`` (e.g. a progress bar's ``update``) is called with ``1`` after each scene; ``assets`` is
+    ``procedural`` or a PartNet-Mobility folder.
     """
     out = {}
     for category in categories:
         wins = 0
         for i in range(scenes):
-            spec = world.load(SceneKey(category, split, seed, i))
+            spec = world.load(SceneKey(category, split, seed, i), assets=assets)
             wins += world.execute(oracle_pose(spec)).success
             if on_scene is not None:
                 on_scene(1)

@@ -104,7 +104,7 @@ def main(argv: list[str] | None = None) -> int:
 def _run(args: argparse.Namespace, output: Path | None) -> int:
     from lerobot_scvla.viz.exports import load_dataset, record_dataset_episode
     from lerobot_scvla.viz.log_rollout import RolloutLogError, rollout_view
-    from lerobot_scvla.viz.log_sample import build_seed, is_scvla_features, sample_view
+    from lerobot_scvla.viz.log_sample import build_assets, build_seed, is_scvla_features, sample_view
     from lerobot_scvla.viz.recording import record_view
     from lerobot_scvla.viz.summary_png import plot_summary
 
@@ -138,6 +138,7 @@ def _run(args: argparse.Namespace, output: Path | None) -> int:
                     title=f"{args.repo_id} · episode {args.episode_index}",
                     seed=0 if seed is None else seed,
                     depth_unit=args.depth_unit,
+                    assets=build_assets(dataset.root),
                 )
                 print(f"Wrote {plot_summary(view, args.png)}")
         record_dataset_episode(dataset, args.mode, seed=args.seed, **common)

@@ -173,7 +173,7 @@ def sample_summary_png(
     seed: int | None = None,
 ) -> Path:
     """The PNG summary of an SC-VLA dataset episode (its last frame)."""
-    from lerobot_scvla.viz.log_sample import build_seed, is_scvla_features, sample_view
+    from lerobot_scvla.viz.log_sample import build_assets, build_seed, is_scvla_features, sample_view
 
     ds = load_dataset(repo_id, root, episode_index)
     if not is_scvla_features(ds.features):
@@ -181,5 +181,10 @@ def sample_summary_png(
     if seed is None:
         seed = build_seed(ds.root)
     item = ds[len(ds) - 1]
-    view = sample_view(item, title=f"{repo_id} · episode {episode_index}", seed=0 if seed is None else seed)
+    view = sample_view(
+        item,
+        title=f"{repo_id} · episode {episode_index}",
+        seed=0 if seed is None else seed,
+        assets=build_assets(ds.root),
+    )
     return plot_summary(view, out_path)

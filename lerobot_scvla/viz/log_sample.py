@@ -23,7 +23,7 @@ from numpy.typing import NDArray
 
 from lerobot_scvla import keys, schema
 from lerobot_scvla.categories import ALL_CATEGORIES
-from lerobot_scvla.scenes import SPLITS, SceneKey
+from lerobot_scvla.scenes import PROCEDURAL, SPLITS, SceneKey
 from lerobot_scvla.schema import CandidateSource, FailureCause
 from lerobot_scvla.viz import entities, paths
 from lerobot_scvla.viz.views import AttemptView, CameraFrame, Candidates, EpisodeView
@@ -94,12 +94,13 @@ def scene_key_of(frame: Mapping[str, Any], seed: int) -> SceneKey | None:
 
 
 def regenerate_affordance(
-    key: SceneKey, cam: CameraFrame, atol: float = 1e-3
+    key: SceneKey, cam: CameraFrame, atol: float = 1e-3, assets: str = PROCEDURAL
 ) -> tuple[NDArray[np.bool_] | None, str]:
     """The affordance mask of scene ``key``, if it regenerates with the frame's camera.
 
     The scene is drawn again from its key (pure geometry, no rendering); it is the frame's scene only if the
-    regenerated camera extrinsics equal the frame's (a wrong seed or another asset source would differ).
+    regenerated camera extrinsics equal the frame's (a wrong seed would differ). ``assets`` is the dataset's
+    (:func:`build_assets`): the camera alone does not tell a procedural object from a PartNet one.
 
     Returns:
         ``(mask or None, why)``.
@@ -108,14 +109,25 @@ def regenerate_affordance(
     from lerobot_scvla.sim.spec import make_scene_spec
 
     try:
-        spec = make_scene_spec(key, (cam.width, cam.height))
-    except ValueError as exc:  # no procedural generator for the category
+        spec = make_scene_spec(key, (cam.width, cam.height), assets=assets)
+    except ValueError as exc:  # no generator or object for the category
         return None, f"affordance unknown: {exc}"
     if not np.allclose(spec.camera.extrinsics, cam.extrinsics, atol=atol):
         return None, (
             f"affordance unknown: scene {key} does not regenerate this camera (another seed or asset source?)"
         )
     return affordance_mask(spec), f"affordance regenerated from scene {key}"
+
+
+def build_assets(root: str | Path | None) -> str:
+    """The ``--assets`` a dataset was built with, from ``meta/scvla_build.json`` (default ``procedural``)."""
+    if root is None:
+        return PROCEDURAL
+    try:
+        assets = json.loads((Path(root) / "meta" / "scvla_build.json").read_text())["params"]["assets"]
+    except (OSError, KeyError, TypeError, ValueError):
+        return PROCEDURAL
+    return str(assets) if assets and (assets == PROCEDURAL or Path(assets).is_dir()) else PROCEDURAL
 
 
 def build_seed(root: str | Path | None) -> int | None:
@@ -137,6 +149,7 @@ def sample_view(
     depth_unit: str = "m",
     affordance: NDArray[np.bool_] | None = None,
     heatmap: NDArray[np.floating] | None = None,
+    assets: str = PROCEDURAL,
 ) -> EpisodeView:
     """An SC-VLA dataset frame (as loaded by ``LeRobotDataset`` or as passed to ``add_frame``) as a view.
 
@@ -147,6 +160,7 @@ def sample_view(
         depth_unit: the unit the frame's depth is in (``m`` or ``mm``, LeRobot's default on load).
         affordance: an ``(H, W)`` affordance mask to show instead of regenerating one.
         heatmap: an optional ``(H, W)`` position-expert heat map.
+        assets: the dataset's ``--assets`` (:func:`build_assets`), to regenerate the affordance region.
     """
     front = to_hwc_uint8(frame[keys.FRONT])
     h, w = front.shape[:2]
@@ -197,7 +211,7 @@ def sample_view(
     facts["candidate source"] = source
     notes: list[str] = []
     if affordance is None and key is not None and seed is not None:
-        affordance, why = regenerate_affordance(key, cam)
+        affordance, why = regenerate_affordance(key, cam, assets=assets)
         notes.append(why)
     task = frame.get("task", "")
     return EpisodeView(
@@ -339,6 +353,7 @@ def log_dataset_episode(
     if seed is None:
         seed = build_seed(getattr(dataset, "root", None))
         seed = 0 if seed is None else seed
+    assets = build_assets(getattr(dataset, "root", None))
     log_generic_styles(rec, {k: v for k, v in features.items() if not (scvla and k in schema_keys())})
     if scvla:
         entities.log_curve_styles(rec)
@@ -359,6 +374,7 @@ def log_dataset_episode(
                 seed=seed,
                 depth_unit=unit,
                 heatmap=None if heatmaps is None else heatmaps.get(gidx),
+                assets=assets,
             )
             clear_absent(rec, previous, view)
             log_sample(rec, view)

@@ -52,6 +52,7 @@ def _build(ctx: RunContext, cfg: BuildStageConfig, split: str, num_success: int,
         root=str(ctx.stage_dir("build") / split),
         task=cfg.task,
         split=split,
+        assets=ctx.assets,
         seed=cfg.seed,
         num_success=num_success,
         num_failure=num_failure,
@@ -85,6 +86,9 @@ def run(cfg: BuildStageConfig, ctx: RunContext) -> dict[str, Any]:
     from lerobot_scvla.sim.spec import make_scene_spec
     from lerobot_scvla.video_decoding import open_dataset
 
+    def key(category: str, index: int) -> SceneKey:
+        return SceneKey(category, "test", cfg.seed, index)
+
     bcfg, root = _build(ctx, cfg, "train", cfg.num_success, cfg.num_failure)
     ds = open_dataset(bcfg.repo_id, root=root)
     print(f"  train split: {len(ds)} frames ({cfg.num_success} successes, {cfg.num_failure} failures x "
@@ -96,13 +100,14 @@ def run(cfg: BuildStageConfig, ctx: RunContext) -> dict[str, Any]:
         "categories": bcfg.build_categories,
         "image_size": cfg.image_size,
         "seed": cfg.seed,
+        "assets": ctx.assets,
     }
     if cfg.test_num_success + cfg.test_num_failure > 0:
         tcfg, troot = _build(ctx, cfg, "test", cfg.test_num_success, cfg.test_num_failure)
         out.update({"test_root": str(troot), "test_repo_id": tcfg.repo_id})
         print(f"  test split (held-out shapes): {troot}")
     scenes = [
-        {"category": c, "index": i, "task": make_scene_spec(SceneKey(c, "test", cfg.seed, i), (32, 32)).task}
+        {"category": c, "index": i, "task": make_scene_spec(key(c, i), (32, 32), assets=ctx.assets).task}
         for c in bcfg.build_categories
         for i in range(cfg.test_scenes)
     ]

@@ -77,6 +77,7 @@ def run(cfg: CPLStageConfig, ctx: RunContext) -> dict[str, Any]:
                 per_category=cfg.per_category,
                 seed=build["seed"],
                 image_size=build["image_size"],
+                assets=ctx.assets,
             ),
             expert="learned" if expert_path else "depth",
             expert_path=expert_path,

@@ -87,6 +87,7 @@ def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
         seed=build["seed"],
         max_attempts=1,
         image_size=size,
+        assets=ctx.assets,
         state_placeholder=True,
     )
     n = build["test_scenes"]

@@ -34,15 +34,16 @@ def _headline(result: dict[str, Any], ctx: RunContext) -> str:
 def run(cfg: OracleStageConfig, ctx: RunContext) -> dict[str, Any]:
     """Execute the ground-truth pose on test scenes (physics only) and print success per category."""
     from lerobot_scvla.pipeline.console import progress
-    from lerobot_scvla.sim.objects import PROCEDURAL_CATEGORIES
     from lerobot_scvla.sim.oracle import oracle_success
+    from lerobot_scvla.sim.sources import categories_with_assets
     from lerobot_scvla.sim.world import get_world
 
-    categories = list(PROCEDURAL_CATEGORIES)
+    categories = categories_with_assets(ctx.assets, cfg.split)
     with progress(len(categories) * cfg.scenes, "oracle", "scene") as bar:
         results = oracle_success(
-            get_world(render=False), categories, cfg.scenes, cfg.split, cfg.seed, on_scene=bar.update
-        )
+            get_world(render=False), categories, cfg.scenes, cfg.split, cfg.seed, on_scene=bar.update,
+            assets=ctx.assets,
+        )  # fmt: skip
     for category, (n, rate) in results.items():
         print(f"  oracle {category:<18} {rate:6.1%} of {n} {cfg.split} scenes")
     rates = [rate for _, rate in results.values()]

@@ -1,4 +1,4 @@
-"""Stage ``render``: one scene of every procedural category, RGB above depth, as a contact-sheet PNG."""
+"""Stage ``render``: one scene of every category of the assets, RGB above depth, as a contact-sheet PNG."""
 
 from __future__ import annotations
 
@@ -40,14 +40,15 @@ def run(cfg: RenderStageConfig, ctx: RunContext) -> dict[str, Any]:
     from lerobot_scvla.pipeline.console import progress
     from lerobot_scvla.render.contact_sheet import contact_sheet
     from lerobot_scvla.scenes import SceneKey
-    from lerobot_scvla.sim.objects import PROCEDURAL_CATEGORIES
+    from lerobot_scvla.sim.sources import categories_with_assets
     from lerobot_scvla.sim.world import get_world
 
     world = get_world(render=True, image_size=cfg.image_size)
+    categories = categories_with_assets(ctx.assets, cfg.split)
     rgbs, depths, captions = [], [], []
-    with progress(len(PROCEDURAL_CATEGORIES), "render", "scene") as bar:
-        for category in PROCEDURAL_CATEGORIES:
-            spec = world.load(SceneKey(category, cfg.split, cfg.seed, cfg.scene_index))
+    with progress(len(categories), "render", "scene") as bar:
+        for category in categories:
+            spec = world.load(SceneKey(category, cfg.split, cfg.seed, cfg.scene_index), assets=ctx.assets)
             view = world.render()
             rgbs.append(view.rgb)
             depths.append(view.depth)

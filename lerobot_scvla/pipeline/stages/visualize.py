@@ -46,7 +46,8 @@ def run(cfg: VisualizeStageConfig, ctx: RunContext) -> dict[str, Any]:
     here = ctx.stage_dir("visualize")
     rrd, png = here / "episode.rrd", here / "episode.png"
     save_episode_recording(
-        env_log, policy_log, scene_index, rrd, category=category, image_size=ev["image_size"], png_path=png
-    )
+        env_log, policy_log, scene_index, rrd, category=category, image_size=ev["image_size"], png_path=png,
+        assets=ctx.assets,
+    )  # fmt: skip
     print(f"  episode {category} scene {scene_index}: {rrd} (open with `{how_to_open(rrd)}`), summary {png}")
     return {"rrd": str(rrd), "png": str(png), "scene_index": scene_index, "category": category}
