@@ -145,9 +145,9 @@ def _rows(
                             [f"--policy.path={train['act']['checkpoint']}"], fast))  # fmt: skip
     experts_args = ["--policy.type=scvla_experts", f"--policy.expert_path={expert_path}"]
     if expert_path:
-        rows.append(
-            EvalRow("Experts (scvla_experts)", {"policy": "scvla_experts", **one}, experts_args, fast)
-        )
+        rows.append(EvalRow(
+            "Experts (scvla_experts)", {"policy": "scvla_experts", **one}, experts_args, fast, logged=True
+        ))  # fmt: skip
     ckpt = train.get("scvla", {}).get("checkpoint")
     if ckpt:
         rows.append(EvalRow("SC-VLA fast", {"policy": "scvla", **one},
@@ -159,9 +159,9 @@ def _rows(
     expert_args += [f"--policy.experts.path={expert_path}"] if expert == "learned" else []
     slow_base = [f"--policy.path={ckpt}", f"--policy.slow.max_corrections={n}", *expert_args]
     if cfg.equal_budget and expert_path:
-        rows.append(
-            EvalRow(f"Experts x{n + 1}", {"policy": "scvla_experts", **attempts}, experts_args, budget)
-        )
+        rows.append(EvalRow(
+            f"Experts x{n + 1}", {"policy": "scvla_experts", **attempts}, experts_args, budget, logged=True
+        ))  # fmt: skip
     if cfg.equal_budget and ckpt:
         rows.append(EvalRow(
             f"Fast x{n + 1}", {"policy": "scvla", **attempts, "note": "fast prompt resampled (T=1)"},
