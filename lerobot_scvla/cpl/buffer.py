@@ -284,8 +284,10 @@ class SampleBuffer:
         shutil.rmtree(out, ignore_errors=True)
         info = json.loads((source / "meta" / "info.json").read_text())
         src = LeRobotDataset(info.get("repo_id", "local/replay"), root=source, depth_output_unit="m")
+        # LeRobot stores a (1,) feature as a scalar column: 0-dim when read back.
         success = [
-            i for i in range(len(src.hf_dataset)) if int(src.hf_dataset[i][keys.FAILURE_ID][0]) == -1
+            i for i in range(len(src.hf_dataset))
+            if int(torch.as_tensor(src.hf_dataset[i][keys.FAILURE_ID]).reshape(-1)[0]) == -1
         ] if keys.FAILURE_ID in src.features else list(range(len(src.hf_dataset)))  # fmt: skip
         rng = np.random.default_rng(seed)
         picks = rng.choice(success, size=n, replace=len(success) < n) if success else []

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 import pytest
@@ -154,6 +154,33 @@ def test_training_set_keeps_the_given_statistics(tmp_path):
     info = json.loads((out / "meta" / "info.json").read_text())
     assert info["total_episodes"] == 5
     assert write_dataset_stats(out, base) == ["action"]
+
+
+def test_training_set_mixes_in_the_asked_fraction_of_replay_frames(tmp_path):
+    """``--replay_fraction``: frames of the original training data join the buffer's, drawn with the seed."""
+    from lerobot.datasets import LeRobotDataset
+
+    world = _FakeWorld()
+    original = SampleBuffer(tmp_path / "original", image_size=16)
+    shifted = [replace(s, pose=(0.5 + 0.01 * i, *POSE[1:])) for i, s in enumerate(_samples(1, 4))]
+    original.add_round(1, shifted, world)
+    source = original.manifest.shard_dir(1) / "data"
+    buf = SampleBuffer(tmp_path / "buffer", image_size=16)
+    buf.add_round(1, _samples(1, 3), world)
+    action = {"min": [-5.0] * 9, "max": [5.0] * 9, "mean": [0.0] * 9, "std": [1.0] * 9, "count": [9]}
+    out = buf.build_training_set(
+        tmp_path / "train", [1], {"action": action}, replay=source, replay_fraction=0.5
+    )
+    ds = LeRobotDataset("x", root=out)
+    firsts = sorted(round(float(ds[i]["action"][0]), 4) for i in range(len(ds)))
+    assert len(ds) == 6  # 3 buffer samples + 3 replayed: half of the merged set
+    assert firsts[:3] == [0.0, 0.1, 0.2] and all(0.5 <= x <= 0.53 for x in firsts[3:])
+    assert not (tmp_path / "train.replay").exists()
+    again = buf.build_training_set(
+        tmp_path / "again", [1], {"action": action}, replay=source, replay_fraction=0.5
+    )
+    ds2 = LeRobotDataset("y", root=again)
+    assert sorted(round(float(ds2[i]["action"][0]), 4) for i in range(len(ds2))) == firsts  # the same draw
 
 
 # ------------------------------------------------------------------------------------- checkpoints
