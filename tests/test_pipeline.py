@@ -77,7 +77,7 @@ def test_demo_runs_its_stages(tmp_path, render_device):
     n = len(PROCEDURAL_CATEGORIES)
     cols, rows = min(n, 6), -(-n // 6)
     assert Image.open(tmp_path / "render" / "scenes.png").size == (64 * cols, rows * (14 + 128))
-    assert summary["render"]["min_rgb_std"] > 5
+    assert summary["render"]["min_rgb_std"] > 2  # not blank (a pale object on a pale floor: ~4.6 at 64 px)
     assert summary["oracle"]["min_success"] >= 0.9
 
     # build -> train -> evaluate -> visualize: every policy trained by lerobot-train, scored by lerobot-eval.
