@@ -42,3 +42,25 @@ def render_device() -> str:
     if not probe.ok:
         pytest.fail(f"No render device: {probe.error}. {SETUP_HINT}")
     return probe.device
+
+
+_EXIT_STATUS: list[int] = []
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    _EXIT_STATUS.append(int(exitstatus))
+
+
+@pytest.hookimpl(trylast=True)
+def pytest_unconfigure(config: pytest.Config) -> None:
+    """Ends the test process without the interpreter's teardown, with pytest's own exit status.
+
+    SAPIEN's render objects (PartNet-Mobility textures loaded in this process by the builder tests) can be
+    garbage-collected after its Vulkan context during interpreter shutdown, which segfaults *after* every
+    test passed and turns ``make test``'s status into 139. Nothing is left to run at this point: pytest has
+    printed its summary and written its reports.
+    """
+    if _EXIT_STATUS:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os._exit(_EXIT_STATUS[-1])
