@@ -7,6 +7,8 @@
   PaliGemma architecture, random weights, a tokenizer trained on SC-VLA's prompts) written with
   ``save_pretrained``, so the real loading code is exercised offline (``python -m
   lerobot_scvla.testing.hf_tiny ARCH DIR``).
+* :func:`write_recording`, :func:`so101_pick_joints`: ``lerobot-record``-like datasets (an SO-101's joints in
+  LeRobot's units, an optional camera) for the keyframe builder.
 
 Heavy imports happen when a function is used, not on import.
 """
@@ -21,6 +23,8 @@ _EXPORTS = {
     "failed_pose": "lerobot_scvla.testing.synthetic_data",
     "build_tiny_hf_model": "lerobot_scvla.testing.hf_tiny",
     "TINY_ARCHITECTURES": "lerobot_scvla.testing.hf_tiny",
+    "write_recording": "lerobot_scvla.testing.recordings",
+    "so101_pick_joints": "lerobot_scvla.testing.recordings",
 }
 
 
