@@ -35,8 +35,9 @@ class SCVLAConfig(OneFrameOnePose, PreTrainedConfig):
     """SC-VLA: one vision-language model whose prompt selects the fast system (pose) or the slow system.
 
     The action is the 9-float contact pose of :mod:`lerobot_scvla.pose`, normalized with MIN_MAX dataset
-    statistics and written as text in 100 bins (:mod:`lerobot_scvla.policy.text.pose_text`). Geometry and
-    labels (:data:`lerobot_scvla.schema.EXCLUDED_FROM_NORMALIZATION`) are never normalized.
+    statistics and written as text in 100 bins (:mod:`lerobot_scvla.policy.text.pose_text`); or the 7-DoF
+    action of real robots and keyframe tasks, the pose and ``gripper_open`` (10 floats; docs/contracts.md).
+    Geometry and labels (:data:`lerobot_scvla.schema.EXCLUDED_FROM_NORMALIZATION`) are never normalized.
 
     Settings of one part live in one block (:mod:`lerobot_scvla.policy.configuration_blocks`), and flags
     name them so: ``--policy.slow.max_corrections=3``, ``--policy.adapters.rank=16``,
@@ -50,6 +51,10 @@ class SCVLAConfig(OneFrameOnePose, PreTrainedConfig):
         front_key: the RGB image before the attempt (the fast and correction prompts' image).
         end_state_key: the RGB image after the attempt (the detection prompt's image).
         rollout_log: a JSON-lines file the policy appends one record per attempt to (off if empty).
+        gripper_action: whether the action ends with ``gripper_open`` (the 7-DoF answer: "..., and the
+            gripper is open."). None (the default) reads it from the dataset's action: 10 floats mean yes.
+            LeRobot takes the action's shape from the dataset, so a 9-float simulation checkpoint fine-tuned
+            on a keyframe dataset learns the 7-DoF answer.
         optimizer_lr: learning rate of the trainable parameters.
         optimizer_weight_decay: AdamW weight decay.
         optimizer_grad_clip_norm: gradient clipping norm.
@@ -81,6 +86,7 @@ class SCVLAConfig(OneFrameOnePose, PreTrainedConfig):
     front_key: str = keys.FRONT
     end_state_key: str = keys.END_STATE
     rollout_log: str = ""
+    gripper_action: bool | None = None
 
     optimizer_lr: float = 3e-4
     optimizer_betas: tuple[float, float] = (0.9, 0.999)
@@ -122,8 +128,21 @@ class SCVLAConfig(OneFrameOnePose, PreTrainedConfig):
         """Sampling weight of each prompt family (``fast``, ``detect``, ``cause``, ``correct``)."""
         return self.cofinetune.family_weights
 
+    @property
+    def with_gripper(self) -> bool:
+        """Whether the action is the 7-DoF one (the pose, then ``gripper_open``)."""
+        if self.gripper_action is not None:
+            return self.gripper_action
+        action = self.output_features.get("action") if self.output_features else None
+        return action is not None and tuple(action.shape) == (POSE_DIM + 1,)
+
+    @property
+    def action_dim(self) -> int:
+        """9 (the pose) or 10 (the pose and ``gripper_open``)."""
+        return POSE_DIM + int(self.with_gripper)
+
     def validate_features(self) -> None:
-        """Checks that the dataset provides the front image and a 9-float pose action."""
+        """Checks that the dataset provides the front image and a 9-float pose (or 10-float 7-DoF) action."""
         if self.front_key not in self.input_features:
             raise ValueError(
                 f"SC-VLA needs the RGB image {self.front_key!r}; "
@@ -133,11 +152,14 @@ class SCVLAConfig(OneFrameOnePose, PreTrainedConfig):
                 "fine-tuning a checkpoint given with --policy.path)."
             )
         action = self.output_features.get("action")
-        if action is None or action.type is not FeatureType.ACTION or tuple(action.shape) != (POSE_DIM,):
+        expected = (self.action_dim,)
+        if action is None or action.type is not FeatureType.ACTION or tuple(action.shape) != expected:
             shape = None if action is None else tuple(action.shape)
+            gripper = " with --policy.gripper_action=true" if self.with_gripper else ""
             raise ValueError(
-                "SC-VLA's action is the 9-float contact pose [px, py, pz, ux, uy, uz, fx, fy, fz]; "
-                f"got {shape}."
+                "SC-VLA's action is the 9-float contact pose [px, py, pz, ux, uy, uz, fx, fy, fz], or those "
+                f"and gripper_open (10 floats, the 7-DoF answer); expected {self.action_dim}{gripper}, got "
+                f"{shape}."
             )
 
     def get_optimizer_preset(self) -> AdamWConfig:

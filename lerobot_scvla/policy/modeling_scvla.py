@@ -94,9 +94,10 @@ class SCVLAPolicy(PreTrainedPolicy):
         self.config: SCVLAConfig = config
         self.backbone = make_backbone(config, assets_dir)
         self.tokenizer = self.backbone.tokenizer
+        self.answer_grammars = prompts.family_grammars(config.with_gripper)
         self.grammars = {
             family: CompiledGrammar.compile(grammar, self.tokenizer)
-            for family, grammar in prompts.FAMILY_GRAMMARS.items()
+            for family, grammar in self.answer_grammars.items()
         }
         self._apply_finetune_mode()
         self.ema: ParameterEMA | None = None
@@ -397,6 +398,7 @@ class SCVLAPolicy(PreTrainedPolicy):
     def reset(self) -> None:
         """Clears the per-episode slow-system state (LeRobot calls it when envs reset)."""
         self._episodes: dict[int, EpisodeState] = {}
+        self._fast_gripper: dict[int, float] = {}
 
     def episode_state(self, env_index: int) -> EpisodeState | None:
         """The slow system's memory of env ``env_index``'s episode (``None`` before its first attempt)."""
@@ -423,12 +425,12 @@ class SCVLAPolicy(PreTrainedPolicy):
                 session, self.grammars[family], temperature, getattr(self, "_sampler", None)
             )
         return free_decode(
-            session, self.tokenizer, prompts.FAMILY_GRAMMARS[family], self.config.ablations.max_new_tokens
+            session, self.tokenizer, self.answer_grammars[family], self.config.ablations.max_new_tokens
         )
 
     @torch.no_grad()
     def predict_action_chunk(self, batch: dict[str, Any], **kwargs: Any) -> Tensor:
-        """``(B, 1, 9)``: one pose per observation."""
+        """``(B, 1, 9)`` (or ``(B, 1, 10)`` with the gripper): one pose per observation."""
         return self.select_action(batch, **kwargs)[:, None]
 
     @torch.no_grad()
@@ -437,7 +439,7 @@ class SCVLAPolicy(PreTrainedPolicy):
         self.eval()
         front = batch[self.config.front_key]
         n = front.shape[0] if front.ndim == 4 else 1
-        out = torch.zeros(n, 9, dtype=torch.float32, device=front.device)
+        out = torch.zeros(n, self.config.action_dim, dtype=torch.float32, device=front.device)
         with self.inference_weights():
             for i in range(n):
                 out[i] = torch.as_tensor(self._decide(batch, i), dtype=torch.float32, device=front.device)
@@ -457,9 +459,9 @@ class SCVLAPolicy(PreTrainedPolicy):
             decision = self.slow_system.step(self.slow_observation(batch, i, attempt), self._episodes[i])
             trace.decision = decision.reason
             if decision.pose is None:
-                pose, system = np.full(9, np.nan), "stop"
+                pose, system = np.full(self.config.action_dim, np.nan), "stop"
             else:
-                pose, system = decision.pose, self.slow_system.name
+                pose, system = self._with_gripper(decision.pose, i), self.slow_system.name
         if self.rollout_log is not None:
             self.rollout_log.record(batch, i, attempt, system, trace, pose, time.perf_counter() - start)
         return pose
@@ -479,7 +481,16 @@ class SCVLAPolicy(PreTrainedPolicy):
         trace.prompts[prompts.FAST] = text
         trace.answers[prompts.FAST] = result.text
         trace.decision = "fast pose"
-        return pose_from_answer(result)
+        pose = pose_from_answer(result, self.config.action_dim)
+        if self.config.with_gripper:
+            self._fast_gripper[i] = float(pose[-1])
+        return pose
+
+    def _with_gripper(self, pose: np.ndarray, i: int) -> np.ndarray:
+        """A slow system's 9-float pose with the gripper state of env ``i``'s fast answer (7-DoF action)."""
+        if not self.config.with_gripper or len(pose) == self.config.action_dim:
+            return pose
+        return np.append(pose, self._fast_gripper.get(i, 1.0))
 
     def _fast_prompt(self, batch: dict[str, Any], i: int) -> str:
         rendered = batch.get(PROMPTS)

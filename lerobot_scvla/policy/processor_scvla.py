@@ -72,7 +72,7 @@ def make_scvla_pre_post_processors(
         steps.add_batch_dim,
         ResizeImagesStep(keys=rgb_keys, size=config.image_size),
         steps.to_device,
-        PackPosesStep(),
+        PackPosesStep(action_dim=config.action_dim),
         steps.normalize,
         UnpackPosesStep(),
         PromptStep(end_state_key=config.end_state_key),

@@ -50,14 +50,21 @@ def _complementary(transition: EnvTransition) -> dict[str, Any]:
     return dict(transition.get(TransitionKey.COMPLEMENTARY_DATA) or {})
 
 
-def _batched_rows(value: torch.Tensor, batch: int) -> torch.Tensor:
-    """``(B, 9)`` or ``(B, K, 9)`` (or unbatched) -> ``(B, R, 9)``."""
+def _batched_rows(value: torch.Tensor, batch: int, dim: int = pose_lib.POSE_DIM) -> torch.Tensor:
+    """``(B, dim)`` or ``(B, K, dim)`` (or unbatched) -> ``(B, R, dim)``."""
     value = torch.as_tensor(value)
     if value.ndim == 1:
         value = value[None]
-    if value.ndim == 2 and value.shape[0] == batch and value.shape[-1] == pose_lib.POSE_DIM:
+    if value.ndim == 2 and value.shape[0] == batch and value.shape[-1] == dim:
         value = value[:, None, :]
-    return value.reshape(batch, -1, pose_lib.POSE_DIM)
+    return value.reshape(batch, -1, dim)
+
+
+def _padded(rows: torch.Tensor, width: int) -> torch.Tensor:
+    """Pose rows ``(B, R, 9)`` padded with zeros to the action's width (the 7-DoF action's gripper column)."""
+    if rows.shape[-1] == width:
+        return rows
+    return torch.cat([rows, rows.new_zeros(*rows.shape[:-1], width - rows.shape[-1])], dim=-1)
 
 
 def _batch_size(transition: EnvTransition) -> int | None:
@@ -138,10 +145,15 @@ class PackPosesStep(_SameFeatures):
     Attributes:
         attempt_key: the executed pose of the last attempt.
         candidates_key: the padded expert candidates.
+        action_dim: the action's width: 9, or 10 for the 7-DoF action (pose rows get a zero gripper column,
+            which :class:`UnpackPosesStep` drops again). A training action of another width is adopted: a
+            9-float checkpoint fine-tuned on a 7-DoF keyframe dataset (``lerobot-train --policy.path``)
+            saves a processor that packs 10 floats, as its normalizer's new statistics do.
     """
 
     attempt_key: str = keys.ATTEMPT_POSE
     candidates_key: str = keys.CANDIDATES
+    action_dim: int = pose_lib.POSE_DIM
 
     @override
     def __call__(self, transition: EnvTransition) -> EnvTransition:
@@ -155,19 +167,22 @@ class PackPosesStep(_SameFeatures):
         dtype = torch.float32
         rows: list[torch.Tensor] = []
         has_action = isinstance(action, torch.Tensor)
+        if has_action and action.shape[-1] in (pose_lib.POSE_DIM, pose_lib.POSE_DIM + 1):
+            self.action_dim = int(action.shape[-1])
+        width = self.action_dim
         rows.append(
-            _batched_rows(action, batch).to(device, dtype)
+            _batched_rows(action, batch, width).to(device, dtype)
             if has_action
-            else torch.zeros(batch, 1, pose_lib.POSE_DIM, device=device, dtype=dtype)
+            else torch.zeros(batch, 1, width, device=device, dtype=dtype)
         )
-        rows.append(torch.zeros(batch, 1, pose_lib.POSE_DIM, device=device, dtype=dtype))
-        rows.append(torch.ones(batch, 1, pose_lib.POSE_DIM, device=device, dtype=dtype))
+        rows.append(torch.zeros(batch, 1, width, device=device, dtype=dtype))
+        rows.append(torch.ones(batch, 1, width, device=device, dtype=dtype))
         has_attempt = isinstance(obs.get(self.attempt_key), torch.Tensor)
         if has_attempt:
-            rows.append(_batched_rows(obs[self.attempt_key], batch).to(device, dtype))
+            rows.append(_padded(_batched_rows(obs[self.attempt_key], batch).to(device, dtype), width))
         n_candidates = 0
         if isinstance(obs.get(self.candidates_key), torch.Tensor):
-            cand = _batched_rows(obs[self.candidates_key], batch).to(device, dtype)
+            cand = _padded(_batched_rows(obs[self.candidates_key], batch).to(device, dtype), width)
             n_candidates = int(cand.shape[1])
             rows.append(cand)
         comp = _complementary(transition)
@@ -184,7 +199,11 @@ class PackPosesStep(_SameFeatures):
 
     @override
     def get_config(self) -> dict[str, Any]:
-        return {"attempt_key": self.attempt_key, "candidates_key": self.candidates_key}
+        return {
+            "attempt_key": self.attempt_key,
+            "candidates_key": self.candidates_key,
+            "action_dim": self.action_dim,
+        }
 
 
 @ProcessorStepRegistry.register(name="scvla_unpack_poses")
@@ -200,15 +219,16 @@ class UnpackPosesStep(_SameFeatures):
             return transition
         packed = transition[TransitionKey.ACTION]
         obs = dict(transition.get(TransitionKey.OBSERVATION) or {})
-        offset = packed[:, 1]
+        pose = slice(0, pose_lib.POSE_DIM)  # the 7-DoF action's gripper column is not a pose's
+        offset = packed[:, 1, pose]
         obs[POSE_OFFSET] = offset
-        obs[POSE_SCALE] = packed[:, 2] - offset
+        obs[POSE_SCALE] = packed[:, 2, pose] - offset
         row = 3
         if info["has_attempt"]:
-            obs[ATTEMPT_POSE_NORMALIZED] = packed[:, row]
+            obs[ATTEMPT_POSE_NORMALIZED] = packed[:, row, pose]
             row += 1
         if info["n_candidates"]:
-            obs[CANDIDATES_NORMALIZED] = packed[:, row : row + info["n_candidates"]]
+            obs[CANDIDATES_NORMALIZED] = packed[:, row : row + info["n_candidates"], pose]
         new = transition.copy()
         new[TransitionKey.ACTION] = packed[:, 0].reshape(info["action_shape"]) if info["has_action"] else None
         new[TransitionKey.OBSERVATION] = obs
@@ -348,7 +368,8 @@ class PromptStep(_SameFeatures):
             index = [min(max(g, 0), k - 1) for g in given]
             valid = [g >= 0 and (mask is None or bool(mask[i, index[i]])) for i, g in enumerate(given)]
         else:
-            idx, ok = nearest_candidate(action.reshape(batch, -1).float(), cand.float(), mask)
+            pose = action.reshape(batch, -1)[:, : pose_lib.POSE_DIM]
+            idx, ok = nearest_candidate(pose.float(), cand.float(), mask)
             index, valid = idx.tolist(), ok.tolist()
         return quantize_tensor(cand), index, valid
 
@@ -362,6 +383,8 @@ class PromptStep(_SameFeatures):
 class StopPoseStep(_SameFeatures):
     """After unnormalizing: NaN rows (the policy's "done, stop") -> the stop pose; other rows orthonormalized.
 
+    A 7-DoF action (10 floats) is handled on its pose; its ``gripper_open`` is kept (1, open, on a stop row).
+
     Attributes:
         orthonormalize: normalize up and Gram-Schmidt forward against it (:func:`lerobot_scvla.pose.
             orthonormalize`), as the env also does before executing.
@@ -372,9 +395,11 @@ class StopPoseStep(_SameFeatures):
     @override
     def __call__(self, transition: EnvTransition) -> EnvTransition:
         action = transition.get(TransitionKey.ACTION)
-        if not isinstance(action, torch.Tensor) or action.shape[-1] != pose_lib.POSE_DIM:
+        widths = (pose_lib.POSE_DIM, pose_lib.POSE_DIM + 1)
+        if not isinstance(action, torch.Tensor) or action.shape[-1] not in widths:
             return transition
-        flat = action.reshape(-1, pose_lib.POSE_DIM)
+        full = action.reshape(-1, action.shape[-1])
+        flat = full[:, : pose_lib.POSE_DIM]
         stop = torch.isnan(flat).any(dim=-1)
         out = flat.clone()
         if self.orthonormalize:
@@ -387,6 +412,10 @@ class StopPoseStep(_SameFeatures):
                     fixed, dtype=out.dtype, device=out.device
                 )
         out[stop] = torch.as_tensor(pose_lib.STOP_POSE, dtype=out.dtype, device=out.device)
+        if full.shape[-1] > pose_lib.POSE_DIM:
+            gripper = full[:, pose_lib.POSE_DIM :].clone()
+            gripper[torch.isnan(gripper)] = 1.0
+            out = torch.cat([out, gripper], dim=-1)
         new = transition.copy()
         new[TransitionKey.ACTION] = out.reshape(action.shape)
         return new

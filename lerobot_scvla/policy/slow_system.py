@@ -34,6 +34,7 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
+from lerobot_scvla import pose as pose_lib
 from lerobot_scvla.experts.base import Expert, ExpertFeedback
 from lerobot_scvla.policy.configuration_blocks import FAST_RESAMPLE, FAST_THEN_EXPERTS, SLOW_SYSTEMS
 from lerobot_scvla.policy.decoding import DecodeResult
@@ -82,11 +83,14 @@ class SlowSettings:
         )
 
 
-def pose_from_answer(result: DecodeResult) -> NDArray[np.float64]:
-    """The normalized pose of a pose answer; an unparsable free answer gives the middle of the range."""
+def pose_from_answer(result: DecodeResult, dim: int = 9) -> NDArray[np.float64]:
+    """The normalized pose of a pose answer (``dim`` 10: and the gripper, +1 open / -1 closed).
+
+    An unparsable free answer gives the middle of the range.
+    """
     if not result.parsed:
-        return np.zeros(9)
-    return pose_text.dequantize([int(v) for v in result.values])  # type: ignore[union-attr]
+        return np.zeros(dim)
+    return pose_text.answer_values(result.values)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)
@@ -354,7 +358,8 @@ class ModelSlowSystem(SelfCorrection):
         result = self._ask(prompts.CORRECT, text, obs)
         if not result.parsed:
             return obs.normalizer.normalize(candidate)
-        return pose_text.dequantize([int(v) for v in result.values])  # type: ignore[union-attr]
+        # The pose only: a 7-DoF answer's gripper word is the policy's to keep (it takes the fast answer's).
+        return pose_text.answer_values(result.values)[: pose_lib.POSE_DIM]  # type: ignore[arg-type]
 
 
 class OracleGatedSlowSystem(ModelSlowSystem):

@@ -9,6 +9,12 @@ This module only quantizes, renders and parses *normalized* values (LeRobot's MI
   [xu, yu, zu], and the gripper forward 3D direction is [xf, yf, zf]."``
 * :data:`POSE_ANSWER_GRAMMAR` is the character-level grammar of that sentence; a backbone compiles it for its
   tokenizer, forces the literal pieces and generates only the nine numbers.
+* The 7-DoF answer (real robots, keyframe tasks; docs/contracts.md): the same nine numbers, then the gripper's
+  state, ``"The contact point is [x, y, z], the gripper up 3D direction is [xu, yu, zu], the gripper forward
+  3D direction is [xf, yf, zf], and the gripper is open."`` (or ``closed``);
+  :data:`POSE_GRIPPER_ANSWER_GRAMMAR`.
+  Its tenth value is the normalized ``gripper_open`` action (1 open, 0 closed, so +1 / -1 after LeRobot's
+  MIN_MAX normalization): bins above 0 read ``open``.
 
 Poses quoted inside prompts (a failed pose, expert candidates) use :func:`render_pose_phrase` with bins from
 the same statistics, so a number means the same in a prompt and in an answer.
@@ -37,20 +43,52 @@ POSE_ANSWER_TEMPLATE = (
 )
 
 
-def _template_grammar(template: str, name: str) -> AnswerGrammar:
+POSE_GRIPPER_ANSWER_TEMPLATE = (
+    "The contact point is [{}, {}, {}], the gripper up 3D direction is [{}, {}, {}], "
+    "the gripper forward 3D direction is [{}, {}, {}], and the gripper is {}."
+)
+GRIPPER_OPEN = "open"
+GRIPPER_CLOSED = "closed"
+GRIPPER_SLOT = "gripper"
+
+
+def _template_grammar(template: str, name: str, gripper: bool = False) -> AnswerGrammar:
     parts = template.split("{}")
-    if len(parts) != POSE_DIM + 1:
-        raise ValueError(f"A pose template needs {POSE_DIM} '{{}}' slots.")
+    slots = POSE_DIM + int(gripper)
+    if len(parts) != slots + 1:
+        raise ValueError(f"A pose template needs {slots} '{{}}' slots.")
     pieces: list[Literal | Slot] = []
     for i, text in enumerate(parts):
         if text:
             pieces.append(Literal(text))
         if i < POSE_DIM:
             pieces.append(Slot.integers(POSE_NAMES[i], BIN_MIN, BIN_MAX))
+        elif i < slots:
+            pieces.append(Slot(GRIPPER_SLOT, (GRIPPER_OPEN, GRIPPER_CLOSED)))
     return AnswerGrammar(tuple(pieces), name=name)
 
 
 POSE_ANSWER_GRAMMAR = _template_grammar(POSE_ANSWER_TEMPLATE, "pose answer")
+POSE_GRIPPER_ANSWER_GRAMMAR = _template_grammar(POSE_GRIPPER_ANSWER_TEMPLATE, "pose and gripper answer", True)
+
+
+def pose_grammar(with_gripper: bool) -> AnswerGrammar:
+    """The pose answer's grammar: 9 numbers, or 9 numbers and the gripper's state (the 7-DoF answer)."""
+    return POSE_GRIPPER_ANSWER_GRAMMAR if with_gripper else POSE_ANSWER_GRAMMAR
+
+
+def gripper_word(value: float) -> str:
+    """A normalized ``gripper_open`` value (or its bin) as the answer's word: above 0 reads ``open``."""
+    return GRIPPER_OPEN if float(value) > 0 else GRIPPER_CLOSED
+
+
+def answer_values(values: Sequence[str]) -> NDArray[np.float64]:
+    """A parsed pose answer's values as the normalized action: bin centres, then +1 / -1 for the gripper."""
+    numbers = [v for v in values if v not in (GRIPPER_OPEN, GRIPPER_CLOSED)]
+    out = list(dequantize([int(v) for v in numbers]))
+    if len(values) > len(numbers):
+        out.append(1.0 if values[-1] == GRIPPER_OPEN else -1.0)
+    return np.asarray(out, dtype=np.float64)
 
 
 def quantize(x: ArrayLike) -> NDArray[np.int64]:
@@ -124,6 +162,11 @@ __all__ = [
     "NUM_BINS",
     "POSE_ANSWER_GRAMMAR",
     "POSE_ANSWER_TEMPLATE",
+    "POSE_GRIPPER_ANSWER_GRAMMAR",
+    "POSE_GRIPPER_ANSWER_TEMPLATE",
+    "answer_values",
+    "gripper_word",
+    "pose_grammar",
     "decode_pose",
     "dequantize",
     "encode_pose",

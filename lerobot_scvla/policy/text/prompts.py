@@ -73,6 +73,16 @@ FAMILY_GRAMMARS: dict[str, AnswerGrammar] = {
     CAUSE: CAUSE_GRAMMAR,
     CORRECT: POSE_GRAMMAR,
 }
+"""The families' grammars for the 9-float pose action (:func:`family_grammars` for the 7-DoF one)."""
+
+
+def family_grammars(with_gripper: bool = False) -> dict[str, AnswerGrammar]:
+    """Each family's answer grammar; ``with_gripper`` for the 7-DoF action (pose and gripper state)."""
+    if not with_gripper:
+        return dict(FAMILY_GRAMMARS)
+    pose = pose_text.POSE_GRIPPER_ANSWER_GRAMMAR
+    return {**FAMILY_GRAMMARS, FAST: pose, CORRECT: pose}
+
 
 CAUSE_PHRASES: dict[FailureCause, str] = {
     FailureCause.POSITION: "a position error",
@@ -172,8 +182,14 @@ def render_correct_prompt(
 
 
 def pose_answer(bins: Sequence[int] | NDArray[np.int64]) -> list[str]:
-    """The slot values of a pose answer (the fast and correction families)."""
-    return [str(b) for b in _bins(bins)]
+    """The slot values of a pose answer (the fast and correction families).
+
+    Ten bins are the 7-DoF action: the pose's nine, then the gripper's (above 0 reads ``open``).
+    """
+    values = [int(b) for b in np.asarray(bins).reshape(-1)]
+    if len(values) == 10:
+        return [str(b) for b in _bins(values[:9])] + [pose_text.gripper_word(values[9])]
+    return [str(b) for b in _bins(values)]
 
 
 def detect_answer(success: bool) -> list[str]:
@@ -187,8 +203,9 @@ def cause_answer(cause: FailureCause | int | str) -> list[str]:
 
 
 def render_answer(family: str, values: Sequence[str]) -> str:
-    """The full answer text of ``family`` for slot ``values``."""
-    return FAMILY_GRAMMARS[family].render(list(values))
+    """The full answer text of ``family`` for slot ``values`` (a pose with a gripper word: the 7-DoF one)."""
+    with_gripper = family in (FAST, CORRECT) and len(values) == 10
+    return family_grammars(with_gripper)[family].render(list(values))
 
 
 def parse_detect(text: str) -> bool:
@@ -234,6 +251,7 @@ __all__ = [
     "POSE_GRAMMAR",
     "cause_answer",
     "detect_answer",
+    "family_grammars",
     "parse_cause",
     "parse_detect",
     "pose_answer",
