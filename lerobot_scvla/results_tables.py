@@ -61,6 +61,18 @@ def render_table(results: ResultsFile) -> str:
     return "\n".join(lines) + "\n"
 
 
+def render_file(path: Path) -> str:
+    """The table of one results file: an evaluation's rows, or a keyframe evaluation's (``kind``)."""
+    import json
+
+    from lerobot_scvla.robot.keyframe_eval import RESULTS_KIND, render_results_table
+
+    data = json.loads(Path(path).read_text())
+    if data.get("kind") == RESULTS_KIND:
+        return render_results_table(data)
+    return render_table(ResultsFile.load(path))
+
+
 def update_document(path: str | Path, root: str | Path | None = None) -> tuple[str, list[str]]:
     """``path``'s text with every marked table regenerated, and the tables (by file) that changed."""
     path = Path(path)
@@ -69,7 +81,7 @@ def update_document(path: str | Path, root: str | Path | None = None) -> tuple[s
     changed: list[str] = []
 
     def replace(m: re.Match[str]) -> str:
-        table = render_table(ResultsFile.load(root / m.group("path")))
+        table = render_file(root / m.group("path"))
         if table != m.group("body"):
             changed.append(m.group("path"))
         return m.group(1) + table + m.group(4)
@@ -105,4 +117,4 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
-__all__ = ["MARKER", "documents", "main", "render_table", "update_document"]
+__all__ = ["MARKER", "documents", "main", "render_file", "render_table", "update_document"]
