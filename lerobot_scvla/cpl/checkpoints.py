@@ -12,6 +12,8 @@
   would change what every pose bin means.
 * :func:`install_checkpoint` copies a finished checkpoint to its final place through a temporary folder and
   a rename: a checkpoint folder that exists is complete.
+* :func:`blend_checkpoint` is the per-update EMA (``--ema_granularity=update``): a fine-tune's weights become
+  ``α · before + (1 − α) · after``.
 """
 
 from __future__ import annotations
@@ -86,6 +88,40 @@ def install_checkpoint(source: str | Path, final: str | Path) -> Path:
     shutil.copytree(source, tmp)
     replace_dir(tmp, final)
     return final
+
+
+def blend_checkpoint(before: str | Path, after: str | Path, alpha: float) -> int:
+    """Rewrites ``after``'s ``model.safetensors`` as ``alpha · before + (1 − alpha) · after`` (float tensors).
+
+    Tensors a fine-tune did not change (frozen weights) stay as they are; integer tensors are kept. The file
+    is replaced atomically.
+
+    Returns:
+        How many tensors changed.
+
+    Raises:
+        ValueError: if the two checkpoints' tensors differ in names or shapes.
+    """
+    import os
+
+    import torch
+    from safetensors.torch import load_file, save_file
+
+    before_t = load_file(str(Path(before) / "model.safetensors"))
+    path = Path(after) / "model.safetensors"
+    after_t = load_file(str(path))
+    if set(before_t) != set(after_t) or any(before_t[k].shape != after_t[k].shape for k in after_t):
+        raise ValueError(f"{before} and {after} are not the same model: a per-update EMA cannot blend them.")
+    changed = 0
+    for name, tensor in after_t.items():
+        old = before_t[name]
+        if tensor.is_floating_point() and not torch.equal(old, tensor):
+            after_t[name] = torch.lerp(tensor.float(), old.float(), alpha).to(tensor.dtype).contiguous()
+            changed += 1
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    save_file(after_t, str(tmp), metadata={"format": "pt"})
+    os.replace(tmp, path)
+    return changed
 
 
 def prepare_base_checkpoint(base: str | Path, final: str | Path, use_ema: bool, ema_decay: float) -> Path:

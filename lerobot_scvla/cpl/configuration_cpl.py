@@ -12,6 +12,11 @@ METHODS = ("ema", "finetune", "replay")
 same fine-tune without the EMA (Appendix D's plain fine-tuning); ``replay``: without the EMA, with a fraction
 of the original training data mixed into every fine-tune (experience replay)."""
 
+EMA_GRANULARITIES = ("step", "update")
+"""Where ``method=ema`` averages: after every optimizer step (the default; a shadow of the adapters rides
+along in the checkpoint and is what runs) or once per fine-tune (the weights after a fine-tune are blended
+with the weights before it, and the blend is the next round's model)."""
+
 TRAIN_ON = ("all", "new")
 DEFAULT_REPLAY_FRACTION = 0.5
 """The replay fraction ``--method=replay`` uses when ``--replay_fraction`` is left at 0."""
@@ -79,7 +84,12 @@ class CPLConfig:
         warmup_steps: its linear warm-up.
         method: ``ema`` (the paper), ``finetune`` (no EMA) or ``replay`` (no EMA, plus replay of the original
             training data); :data:`METHODS`.
-        ema_decay: α of ``method=ema``, applied after every optimizer step (``--policy.adapters.ema_decay``).
+        ema_decay: α of ``method=ema`` per optimizer step (``--policy.adapters.ema_decay``).
+        ema_granularity: ``step`` (the default: the EMA after every optimizer step) or ``update`` (one blend
+            per fine-tune: ``weights = α_u · before + (1 − α_u) · after``); :data:`EMA_GRANULARITIES`.
+        ema_update_decay: α_u of ``ema_granularity=update``; 0 = ``ema_decay ** steps_per_update`` (0.905 at
+            the defaults), which moves the weights as far per fine-tune as the per-step EMA moves its shadow
+            towards weights that stay put, so the two granularities compare at one effective rate.
         train_on: ``all`` (every sample in the buffer so far) or ``new`` (only the samples since the last
             fine-tune).
         replay_fraction: fraction of every fine-tune's frames drawn from the original training data
@@ -108,6 +118,8 @@ class CPLConfig:
     warmup_steps: int = 10
     method: str = "ema"
     ema_decay: float = 0.999
+    ema_granularity: str = "step"
+    ema_update_decay: float = 0.0
     train_on: str = "all"
     replay_fraction: float = 0.0
     replay_dataset: str = ""
@@ -130,6 +142,12 @@ class CPLConfig:
             raise ValueError("--rounds, --samples_per_update and --steps_per_update must be >= 1.")
         if not 0.0 < self.ema_decay < 1.0:
             raise ValueError(f"--ema_decay must be in (0, 1), got {self.ema_decay}.")
+        if self.ema_granularity not in EMA_GRANULARITIES:
+            raise ValueError(
+                f"--ema_granularity={self.ema_granularity!r} is not one of {', '.join(EMA_GRANULARITIES)}."
+            )
+        if not 0.0 <= self.ema_update_decay < 1.0:
+            raise ValueError(f"--ema_update_decay must be in [0, 1), got {self.ema_update_decay}.")
         if not 0.0 <= self.replay_fraction < 1.0:
             raise ValueError(f"--replay_fraction must be in [0, 1), got {self.replay_fraction}.")
         if self.max_corrections < 1:
@@ -148,8 +166,15 @@ class CPLConfig:
 
     @property
     def use_ema(self) -> bool:
-        """Whether the fine-tunes keep an EMA of the weights (``method=ema``)."""
-        return self.method == "ema"
+        """Whether the fine-tunes keep a per-step EMA of the weights (``method=ema``, ``step``)."""
+        return self.method == "ema" and self.ema_granularity == "step"
+
+    @property
+    def update_blend(self) -> float | None:
+        """α_u of a per-update EMA (``method=ema``, ``update`` granularity), else None."""
+        if self.method != "ema" or self.ema_granularity != "update":
+            return None
+        return self.ema_update_decay or self.ema_decay**self.steps_per_update
 
     @property
     def effective_replay_fraction(self) -> float:

@@ -31,6 +31,7 @@ from typing import Any
 
 from lerobot_scvla.cpl.buffer import SampleBuffer
 from lerobot_scvla.cpl.checkpoints import (
+    blend_checkpoint,
     install_checkpoint,
     normalizer_stats,
     prepare_base_checkpoint,
@@ -243,6 +244,8 @@ def run_cpl(
                     policy_path=current, device=cfg.policy.device, extra_args=train_args(cfg),
                 )  # fmt: skip
                 result = run_train(cmd, run_dir, timeout=timeout)
+                if cfg.update_blend is not None:
+                    blend_checkpoint(current, result.checkpoint, cfg.update_blend)
                 kept = normalizer_stats(result.checkpoint)
                 if not same_stats(kept, stats, "action"):
                     raise RuntimeError(

@@ -61,8 +61,10 @@ def _running(fragment: str) -> bool:
     return False
 
 
-def _run_scripted(base: Path, out: Path, kill_when: str | None = None) -> subprocess.CompletedProcess | None:
-    cmd = [sys.executable, "-m", "tests.cpl.scripted", *_flags(base, out)]
+def _run_scripted(
+    base: Path, out: Path, kill_when: str | None = None, extra: tuple[str, ...] = ()
+) -> subprocess.CompletedProcess | None:
+    cmd = [sys.executable, "-m", "tests.cpl.scripted", *_flags(base, out), *extra]
     proc = subprocess.Popen(
         cmd, cwd=REPO, env=offline_env(), stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
         start_new_session=True,
@@ -111,3 +113,29 @@ def test_sigkill_mid_round_then_rerun_matches_an_uninterrupted_run(cpl_base, tmp
         assert checkpoint_ema(ckpt) == {"decay": 0.999, "initialized": True, "num_updates": 3}
         assert not list((out / "rounds" / "round_002").glob("train-*"))
     assert _buffer(killed) == _buffer(whole) and len(_buffer(whole)) == 4
+
+
+@pytest.mark.slow
+def test_per_update_ema_blends_each_fine_tune_with_the_weights_before_it(cpl_base, tmp_path, render_device):
+    """``--ema_granularity=update``: round 2's weights are the halfway blend of round 0's and the fine-tune's.
+
+    The same run with ``--method=finetune`` gives the fine-tune's own weights (lerobot-train is deterministic
+    on the CPU with its seed).
+    """
+    import torch
+    from safetensors.torch import load_file
+
+    plain, blended = tmp_path / "finetune", tmp_path / "update"
+    _run_scripted(cpl_base, plain, extra=("--method=finetune",))
+    _run_scripted(cpl_base, blended, extra=("--ema_granularity=update", "--ema_update_decay=0.5"))
+    before = load_file(str(plain / "checkpoints" / "round_000" / "model.safetensors"))
+    tuned = load_file(str(plain / "checkpoints" / "round_002" / "model.safetensors"))
+    mixed = load_file(str(blended / "checkpoints" / "round_002" / "model.safetensors"))
+    assert checkpoint_ema(blended / "checkpoints" / "round_002")["decay"] == 0.0
+    changed = [k for k in tuned if tuned[k].is_floating_point() and not torch.equal(tuned[k], before[k])]
+    assert changed, "the fine-tune changed no weight"
+    for name in tuned:
+        expected = tuned[name]
+        if name in changed:
+            expected = torch.lerp(tuned[name].float(), before[name].float(), 0.5)
+        torch.testing.assert_close(mixed[name].float(), expected.float(), rtol=0, atol=1e-6)

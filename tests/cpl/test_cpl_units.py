@@ -232,3 +232,41 @@ def test_config_checks_and_resume_params():
         CPLConfig(method="replay", output_dir="x", policy=CPLPolicyConfig(path="y")).validate_paths()
     a, b = CPLConfig(rounds=2).run_params(), CPLConfig(rounds=6, overwrite=True).run_params()
     assert a == b and "rounds" not in a
+
+
+def test_per_update_ema_blends_what_the_fine_tune_changed(tmp_path):
+    from safetensors.torch import load_file, save_file
+
+    from lerobot_scvla.cpl.checkpoints import blend_checkpoint
+
+    before, after = tmp_path / "before", tmp_path / "after"
+    before.mkdir()
+    after.mkdir()
+    frozen = torch.arange(6, dtype=torch.float32).reshape(2, 3)
+    save_file(
+        {"lora.a": torch.zeros(4), "frozen": frozen, "steps": torch.tensor([3])},
+        str(before / "model.safetensors"),
+    )
+    save_file(
+        {"lora.a": torch.full((4,), 2.0), "frozen": frozen.clone(), "steps": torch.tensor([9])},
+        str(after / "model.safetensors"),
+    )
+    assert blend_checkpoint(before, after, 0.75) == 1
+    out = load_file(str(after / "model.safetensors"))
+    torch.testing.assert_close(out["lora.a"], torch.full((4,), 0.5))  # 0.75 * 0 + 0.25 * 2
+    torch.testing.assert_close(out["frozen"], frozen)
+    assert int(out["steps"]) == 9
+    save_file({"other": torch.zeros(1)}, str(before / "model.safetensors"))
+    with pytest.raises(ValueError, match="not the same model"):
+        blend_checkpoint(before, after, 0.5)
+
+
+def test_ema_granularity_flags():
+    step = CPLConfig()
+    assert step.use_ema and step.update_blend is None
+    update = CPLConfig(ema_granularity="update")
+    assert not update.use_ema and update.update_blend == pytest.approx(0.999**100)
+    assert CPLConfig(ema_granularity="update", ema_update_decay=0.8).update_blend == 0.8
+    assert CPLConfig(method="finetune", ema_granularity="update").update_blend is None
+    with pytest.raises(ValueError, match="ema_granularity"):
+        CPLConfig(ema_granularity="epoch")
