@@ -7,10 +7,11 @@ from typing import Any
 
 from lerobot_scvla.scenes import PROCEDURAL
 
-METHODS = ("ema", "finetune", "replay")
+METHODS = ("ema", "finetune", "replay", "lwf")
 """``ema``: the paper's CPL (adapters + EMA of the weights, α = 0.999 per optimizer step); ``finetune``: the
 same fine-tune without the EMA (Appendix D's plain fine-tuning); ``replay``: without the EMA, with a fraction
-of the original training data mixed into every fine-tune (experience replay)."""
+of the original training data mixed into every fine-tune (experience replay); ``lwf``: without the EMA, with
+learning-without-forgetting distillation towards the round-0 model's answers on the new samples."""
 
 EMA_GRANULARITIES = ("step", "update")
 """Where ``method=ema`` averages: after every optimizer step (the default; a shadow of the adapters rides
@@ -87,6 +88,7 @@ class CPLConfig:
         ema_decay: α of ``method=ema`` per optimizer step (``--policy.adapters.ema_decay``).
         ema_granularity: ``step`` (the default: the EMA after every optimizer step) or ``update`` (one blend
             per fine-tune: ``weights = α_u · before + (1 − α_u) · after``); :data:`EMA_GRANULARITIES`.
+        lwf_weight: the distillation weight of ``method=lwf`` (``--policy.cofinetune.lwf_weight``).
         ema_update_decay: α_u of ``ema_granularity=update``; 0 = ``ema_decay ** steps_per_update`` (0.905 at
             the defaults), which moves the weights as far per fine-tune as the per-step EMA moves its shadow
             towards weights that stay put, so the two granularities compare at one effective rate.
@@ -120,6 +122,7 @@ class CPLConfig:
     ema_decay: float = 0.999
     ema_granularity: str = "step"
     ema_update_decay: float = 0.0
+    lwf_weight: float = 1.0
     train_on: str = "all"
     replay_fraction: float = 0.0
     replay_dataset: str = ""

@@ -108,9 +108,21 @@ def rollout_policy_args(cfg: CPLConfig) -> list[str]:
     return [*args, *cfg.rollout_policy_args]
 
 
-def train_args(cfg: CPLConfig) -> list[str]:
-    """The extra ``lerobot-train`` flags of a fine-tune: fast prompt only, adapters only, the EMA, the LR."""
+def train_args(cfg: CPLConfig, reference: Path | None = None) -> list[str]:
+    """The extra ``lerobot-train`` flags of a fine-tune: fast prompt only, adapters only, the EMA, the LR.
+
+    ``method=lwf`` adds the distillation towards ``reference`` (the round-0 checkpoint).
+    """
+    lwf = []
+    if cfg.method == "lwf":
+        if reference is None:
+            raise ValueError("method=lwf needs the reference checkpoint (round 0).")
+        lwf = [
+            f"--policy.cofinetune.lwf_weight={cfg.lwf_weight}",
+            f"--policy.cofinetune.lwf_reference={reference}",
+        ]
     return [
+        *lwf,
         *FAST_ONLY_FAMILIES,
         "--policy.adapters.finetune_mode=adapters",
         f"--policy.adapters.ema_decay={cfg.ema_decay if cfg.use_ema else 0.0}",
@@ -241,7 +253,7 @@ def run_cpl(
                 run_dir = rdir / f"train-{os.getpid()}"
                 cmd = train_command(
                     train_set, "local/scvla_cpl_buffer", run_dir, cfg.steps_per_update, cfg.batch_size,
-                    policy_path=current, device=cfg.policy.device, extra_args=train_args(cfg),
+                    policy_path=current, device=cfg.policy.device, extra_args=train_args(cfg, ckpt0),
                 )  # fmt: skip
                 result = run_train(cmd, run_dir, timeout=timeout)
                 if cfg.update_blend is not None:

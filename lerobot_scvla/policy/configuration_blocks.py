@@ -158,6 +158,10 @@ class CoFinetuneConfig:
             relative to the generated ones; constrained decoding forces literals, so they only matter for free
             generation.
         prompt_seed: seed of the per-frame prompt-family sampling (and of ``fast_resample``'s sampling).
+        lwf_weight: weight of learning-without-forgetting distillation towards ``lwf_reference``'s answers
+            (:mod:`lerobot_scvla.policy.distillation`; 0 = off, the default; CPL's ``--method=lwf`` sets it).
+        lwf_reference: the frozen reference checkpoint of LwF.
+        lwf_temperature: the distillation's softmax temperature.
     """
 
     fast_weight: float = 1.0
@@ -167,6 +171,9 @@ class CoFinetuneConfig:
     detect_balance: bool = True
     literal_loss_weight: float = 0.1
     prompt_seed: int = 0
+    lwf_weight: float = 0.0
+    lwf_reference: str = ""
+    lwf_temperature: float = 2.0
 
     @property
     def family_weights(self) -> dict[str, float]:
@@ -183,6 +190,12 @@ class CoFinetuneConfig:
         if any(w < 0 for w in weights.values()) or not any(w > 0 for w in weights.values()):
             raise ValueError(
                 f"--policy.cofinetune: family weights must be >= 0 and not all zero; got {weights}."
+            )
+        if self.lwf_weight < 0 or self.lwf_temperature <= 0:
+            raise ValueError("--policy.cofinetune.lwf_weight must be >= 0 and lwf_temperature > 0.")
+        if self.lwf_weight > 0 and not self.lwf_reference:
+            raise ValueError(
+                "--policy.cofinetune.lwf_weight > 0 needs --policy.cofinetune.lwf_reference=<checkpoint>."
             )
         if self.literal_loss_weight < 0:
             raise ValueError(

@@ -41,6 +41,7 @@ from lerobot_scvla.experts.factory import make_expert
 from lerobot_scvla.policy.backbones import asset_files, make_backbone
 from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
 from lerobot_scvla.policy.decoding import CompiledGrammar, DecodeResult, constrained_decode, free_decode
+from lerobot_scvla.policy.distillation import ReferenceModel, distillation_loss
 from lerobot_scvla.policy.ema import ParameterEMA
 from lerobot_scvla.policy.processor_steps import PROMPTS
 from lerobot_scvla.policy.rollout_logging import PolicyRolloutLog, batch_int, batch_normalizer, batch_row
@@ -105,6 +106,7 @@ class SCVLAPolicy(PreTrainedPolicy):
             trainable = [(n, p) for n, p in self.named_parameters() if p.requires_grad]
             self.ema = ParameterEMA(trainable, config.adapters.ema_decay)
         self._rng = random.Random(config.cofinetune.prompt_seed)
+        self._lwf_reference: ReferenceModel | None = None
         self._detect_counts: Counter[str] = Counter()
         bin_ids = [self.tokenizer.encode(str(b)) for b in range(pose_text.BIN_MIN, pose_text.BIN_MAX + 1)]
         self._bin_token_ids = [ids[0] for ids in bin_ids] if all(len(ids) == 1 for ids in bin_ids) else None
@@ -303,6 +305,14 @@ class SCVLAPolicy(PreTrainedPolicy):
         gen_loss = (ce * gen_mask).sum(1) / gen_mask.sum(1).clamp(min=1)
         lit_loss = (ce * lit_mask).sum(1) / lit_mask.sum(1).clamp(min=1)
         per_frame = gen_loss + self.config.cofinetune.literal_loss_weight * lit_loss
+        lwf = self.config.cofinetune
+        if lwf.lwf_weight > 0 and self.training:
+            if self._lwf_reference is None:
+                self._lwf_reference = ReferenceModel(lwf.lwf_reference)  # a plain object: never saved
+            reference = self._lwf_reference.answer_logits(device, images, prompt_ids, answers)
+            per_frame = per_frame + lwf.lwf_weight * distillation_loss(
+                logits, reference, gen_mask, lwf.lwf_temperature
+            )
         if self.config.cofinetune.detect_balance and self.training:
             per_frame = per_frame * self._detect_balance_weights(rendered, rows, families, device)
         info = self._metrics(logits, targets, gen_mask, gen_loss, lit_loss, families)

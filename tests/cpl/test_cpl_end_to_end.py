@@ -139,3 +139,15 @@ def test_per_update_ema_blends_each_fine_tune_with_the_weights_before_it(cpl_bas
         if name in changed:
             expected = torch.lerp(tuned[name].float(), before[name].float(), 0.5)
         torch.testing.assert_close(mixed[name].float(), expected.float(), rtol=0, atol=1e-6)
+
+
+@pytest.mark.slow
+def test_lwf_fine_tunes_with_the_round_0_model_as_its_reference(cpl_base, tmp_path, render_device):
+    out = tmp_path / "lwf"
+    _run_scripted(cpl_base, out, extra=("--method=lwf", "--lwf_weight=0.5"))
+    ckpt = out / "checkpoints" / "round_002"
+    config = json.loads((ckpt / "config.json").read_text())["cofinetune"]
+    assert config["lwf_weight"] == 0.5 and config["lwf_reference"] == str(out / "checkpoints" / "round_000")
+    assert checkpoint_ema(ckpt)["decay"] == 0.0
+    rows = json.loads((out / "rounds.json").read_text())["rounds"]
+    assert rows[2]["updated"] and rows[2]["train"]["last_loss"] is not None
