@@ -65,6 +65,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--batch_size", type=int, default=8)
     parser.add_argument("--seed", type=int, default=0)
     parser.add_argument("--sim_checkpoint", default=None, help="a simulation SC-VLA pretrained_model folder")
+    parser.add_argument(
+        "--ft_mode",
+        default="adapters",
+        help="--policy.adapters.finetune_mode of the fine-tune: adapters (LoRA only, the paper's) or full",
+    )
     parser.add_argument("--skip_act", action="store_true")
     parser.add_argument("--results_file", default=None)
     args = parser.parse_args(argv)
@@ -94,10 +99,14 @@ def main(argv: list[str] | None = None) -> int:
     ]
     rows: dict[str, str] = {}
     if args.sim_checkpoint:
-        rows["SC-VLA, simulation checkpoint fine-tuned (fast prompt)"] = str(
-            _train("scvla_ft", [f"--policy.path={args.sim_checkpoint}", *data], out / "scvla_ft", args.steps,
-                   args.batch_size, out / "scvla_ft.log")
-        )  # fmt: skip
+        ft = [
+            f"--policy.path={args.sim_checkpoint}",
+            f"--policy.adapters.finetune_mode={args.ft_mode}",
+            *data,
+        ]
+        rows[f"SC-VLA, simulation checkpoint fine-tuned ({args.ft_mode}, fast prompt)"] = str(
+            _train("scvla_ft", ft, out / "scvla_ft", args.steps, args.batch_size, out / "scvla_ft.log")
+        )
     rows["SC-VLA from scratch (tiny backbone)"] = str(
         _train("scvla_scratch", ["--policy.type=scvla", *data], out / "scvla_scratch", args.steps,
                args.batch_size, out / "scvla_scratch.log")

@@ -13,6 +13,7 @@ from tqdm import tqdm
 from dataset_builders.keyframes.config import BuildKeyframesConfig
 from dataset_builders.keyframes.extract import PoseSource, extract_episode, resolve_layout, urdf_joints_for
 from dataset_builders.keyframes.source import (
+    RecordingError,
     check_camera,
     check_state,
     check_videos,
@@ -22,7 +23,6 @@ from dataset_builders.keyframes.source import (
 from dataset_builders.keyframes.summary import episode_summary, format_summary, write_summary
 from dataset_builders.keyframes.write import write_keyframe_dataset
 from lerobot_scvla import keys
-from lerobot_scvla.robot.camera_calibration import read_camera_calibration
 
 logger = logging.getLogger(__name__)
 
@@ -52,7 +52,10 @@ def build_keyframes(cfg: BuildKeyframesConfig) -> dict[str, Any]:
     names = check_state(meta, cfg.state_key)
     episodes_wanted = list(range(meta.total_episodes)) if cfg.episodes is None else list(cfg.episodes)
     image_key = cfg.rename_map.get(cfg.camera_key, keys.FRONT)
-    camera = read_camera_calibration(cfg.camera_calibration) if cfg.camera_calibration else None
+    try:
+        camera = cfg.camera()
+    except ValueError as exc:
+        raise RecordingError(str(exc)) from exc
     if not cfg.dry_run:
         check_camera(meta, cfg.camera_key)
         if meta.features[cfg.camera_key]["dtype"] == "video":

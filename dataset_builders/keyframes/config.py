@@ -5,6 +5,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
+import numpy as np
+
+from lerobot_scvla.robot.camera_calibration import CameraCalibration, read_camera_calibration
 from lerobot_scvla.robot.joint_units import JointUnits
 from lerobot_scvla.robot.keyframes import KeyframeRule
 
@@ -38,8 +41,10 @@ class BuildKeyframesConfig:
         camera_calibration: a JSON file with the camera's ``extrinsics`` (4x4 camera_from_base),
             ``intrinsics`` and
             ``image_size``; poses are then in the camera frame (SC-VLA's contract).
-        pose_frame: ``camera`` (needs ``camera_calibration``) or ``base`` (the robot's base frame, when no
-            calibration is known; documented in docs/robot.md).
+        camera_extrinsics: instead of the file: the 4x4 camera_from_base, as a JSON list of rows.
+        camera_intrinsics: instead of the file: the 3x3 pinhole matrix (optional).
+        pose_frame: ``camera`` (needs the camera: ``camera_calibration`` or ``camera_extrinsics``) or
+            ``base`` (the robot's base frame, when no calibration is known; documented in docs/robot.md).
         task: the task name the fast prompt renders (default: each episode's recorded task).
         episodes: the recording's episodes to use (default: all).
         keyframes: the keyframe rule's thresholds.
@@ -63,6 +68,8 @@ class BuildKeyframesConfig:
     camera_key: str = "observation.images.front"
     rename_map: dict[str, str] = field(default_factory=dict)
     camera_calibration: str | None = None
+    camera_extrinsics: list[list[float]] | None = None
+    camera_intrinsics: list[list[float]] | None = None
     pose_frame: str = "camera"
     task: str | None = None
     episodes: list[int] | None = None
@@ -77,13 +84,35 @@ class BuildKeyframesConfig:
         if not self.dry_run:
             if not self.output_repo_id:
                 raise ValueError("--output_repo_id is required (or --dry_run=true for the summary only).")
-            if self.pose_frame == "camera" and self.camera_calibration is None:
+            if (
+                self.pose_frame == "camera"
+                and self.camera_calibration is None
+                and self.camera_extrinsics is None
+            ):
                 raise ValueError(
                     "Poses in the camera frame (SC-VLA's contract) need the camera's calibration: pass "
-                    "--camera_calibration=<json with extrinsics / intrinsics>, or --pose_frame=base "
-                    "to keep the "
-                    "robot's base frame (docs/robot.md says what that costs)."
+                    "--camera_calibration=<json with extrinsics / intrinsics> (or --camera_extrinsics), or "
+                    "--pose_frame=base to keep the robot's base frame (docs/robot.md says what that costs)."
                 )
+
+    def camera(self) -> CameraCalibration | None:
+        """The camera's calibration: the file, else the matrices given as flags, else None.
+
+        Raises:
+            ValueError: if both the file and the matrices are given, or a matrix is malformed.
+        """
+        if self.camera_calibration and self.camera_extrinsics is not None:
+            raise ValueError("Pass the camera as --camera_calibration or as --camera_extrinsics, not both.")
+        if self.camera_calibration:
+            return read_camera_calibration(self.camera_calibration)
+        if self.camera_extrinsics is None:
+            return None
+        intrinsics = (
+            None if self.camera_intrinsics is None else np.asarray(self.camera_intrinsics, dtype=float)
+        )
+        return CameraCalibration(
+            np.asarray(self.camera_extrinsics, dtype=float), intrinsics, None, self.camera_key
+        )
 
     def resolved_summary_path(self, output_root: Path | None) -> Path:
         """Where the summary JSON goes."""

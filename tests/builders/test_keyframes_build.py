@@ -260,3 +260,33 @@ def test_real_recordings_without_their_videos_or_cameras(tmp_path):
             )
         )
     assert not (tmp_path / "k").exists()
+
+
+def test_the_camera_can_come_as_flags(pick_recording, tmp_path):
+    root, episodes = pick_recording
+    camera = json.loads(_camera(tmp_path).read_text())
+    summary = build_keyframes(
+        BuildKeyframesConfig(
+            repo_id="local/so101_pick",
+            root=str(root),
+            dry_run=True,
+            summary_path=str(tmp_path / "s.json"),
+            camera_extrinsics=camera["extrinsics"],
+        )
+    )
+    first = summary["episodes"][0]["keyframe_list"][0]
+    arm = ArmKinematics(so101.urdf_path(), list(so101.ARM_JOINTS), so101.TOOL_LINK)
+    tool = arm.forward(np.deg2rad(episodes[0].state[first["frame_index"], :5]))
+    np.testing.assert_allclose(
+        first["pose_camera"], tool_pose_9(tool, np.asarray(camera["extrinsics"])), atol=1e-4
+    )
+    with pytest.raises(RecordingError, match="not both"):
+        build_keyframes(
+            BuildKeyframesConfig(
+                repo_id="local/so101_pick",
+                root=str(root),
+                dry_run=True,
+                camera_extrinsics=camera["extrinsics"],
+                camera_calibration=str(tmp_path / "camera.json"),
+            )
+        )
