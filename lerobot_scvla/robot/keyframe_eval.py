@@ -123,27 +123,6 @@ class PolicyScores:
         }
 
 
-def load_policy(policy_path: str | Path, device: str = "cpu") -> tuple[Any, Any, Any]:
-    """A trained LeRobot policy and its saved pre / post processors (its own statistics, its own layout)."""
-    from lerobot.configs.policies import PreTrainedConfig
-    from lerobot.policies.factory import get_policy_class, make_pre_post_processors
-    from lerobot.utils.import_utils import register_third_party_plugins
-
-    from lerobot_scvla.registry import register_all
-
-    register_all()
-    register_third_party_plugins()  # other installed policy plugins
-    path = str(policy_path)
-    cfg = PreTrainedConfig.from_pretrained(path)
-    cfg.pretrained_path = Path(path)
-    cfg.device = device
-    policy = get_policy_class(cfg.type).from_pretrained(path, config=cfg)
-    policy.eval()
-    overrides = {"device_processor": {"device": device}}
-    pre, post = make_pre_post_processors(cfg, pretrained_path=path, preprocessor_overrides=overrides)
-    return policy, pre, post
-
-
 def _observation(item: dict[str, Any], input_keys: list[str], task: str | None) -> dict[str, Any]:
     obs: dict[str, Any] = {key: item[key][None] for key in input_keys}
     obs["task"] = [task if task is not None else str(item.get("task", ""))]
@@ -168,6 +147,8 @@ def evaluate_policy(
         task: the task prompt (default: each frame's recorded task).
         device: torch device.
     """
+    from lerobot_scvla.robot.policy_loading import load_policy
+
     policy, pre, post = load_policy(policy_path, device)
     input_keys = [k for k in policy.config.input_features if k in dataset.features]
     cameras = [k for k, f in policy.config.input_features.items() if f.type.name == "VISUAL"]

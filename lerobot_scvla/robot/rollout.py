@@ -464,31 +464,13 @@ class KeyframeRollout:
 
 
 def load_policy(policy_path: str | Path, device: str = "cpu") -> tuple[Any, Any, Any]:
-    """A LeRobot policy checkpoint and its own saved pre / post processors, by LeRobot's factory.
+    """:func:`lerobot_scvla.robot.policy_loading.load_policy`, its error a :class:`RolloutError`."""
+    from lerobot_scvla.robot.policy_loading import load_policy as load
 
-    Raises:
-        RolloutError: when ``policy_path`` is not a checkpoint folder (no ``config.json``).
-    """
-    from lerobot.configs.policies import PreTrainedConfig
-    from lerobot.policies.factory import get_policy_class, make_pre_post_processors
-    from lerobot.utils.import_utils import register_third_party_plugins
-
-    from lerobot_scvla.registry import register_all
-
-    if not (Path(policy_path) / "config.json").is_file():
-        raise RolloutError(f"No policy checkpoint (config.json) at {policy_path} (--policy.path).")
-    register_all()
-    register_third_party_plugins()  # other installed policy plugins
-    cfg = PreTrainedConfig.from_pretrained(str(policy_path))
-    cfg.pretrained_path = Path(policy_path)
-    cfg.device = device
-    policy = get_policy_class(cfg.type).from_pretrained(str(policy_path), config=cfg)
-    policy.eval()
-    overrides = {"device_processor": {"device": device}}
-    pre, post = make_pre_post_processors(
-        cfg, pretrained_path=str(policy_path), preprocessor_overrides=overrides
-    )
-    return policy, pre, post
+    try:
+        return load(policy_path, device)
+    except FileNotFoundError as exc:
+        raise RolloutError(str(exc)) from exc
 
 
 class PolicyPoseSource:

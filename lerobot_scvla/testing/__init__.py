@@ -9,6 +9,8 @@
   lerobot_scvla.testing.hf_tiny ARCH DIR``).
 * :func:`write_recording`, :func:`so101_pick_joints`: ``lerobot-record``-like datasets (an SO-101's joints in
   LeRobot's units, an optional camera) for the keyframe builder.
+* :func:`record_so101_episodes`: a simulated SO-101 teleoperation recording (SAPIEN, AV1 camera, drawer).
+* :class:`SimSO101Robot` (``--robot.type=scvla_sim_so101``): a simulated LeRobot ``Robot``.
 
 Heavy imports happen when a function is used, not on import.
 """
@@ -25,6 +27,9 @@ _EXPORTS = {
     "TINY_ARCHITECTURES": "lerobot_scvla.testing.hf_tiny",
     "write_recording": "lerobot_scvla.testing.recordings",
     "so101_pick_joints": "lerobot_scvla.testing.recordings",
+    "record_so101_episodes": "lerobot_scvla.testing.so101_recording",
+    "SimSO101Robot": "lerobot_scvla.testing.sim_so101_robot",
+    "SimSO101RobotConfig": "lerobot_scvla.testing.sim_so101_robot",
 }
 
 
