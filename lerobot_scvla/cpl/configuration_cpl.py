@@ -7,11 +7,13 @@ from typing import Any
 
 from lerobot_scvla.scenes import PROCEDURAL
 
-METHODS = ("ema", "finetune", "replay", "lwf")
+METHODS = ("ema", "finetune", "replay", "lwf", "ewc")
 """``ema``: the paper's CPL (adapters + EMA of the weights, α = 0.999 per optimizer step); ``finetune``: the
 same fine-tune without the EMA (Appendix D's plain fine-tuning); ``replay``: without the EMA, with a fraction
 of the original training data mixed into every fine-tune (experience replay); ``lwf``: without the EMA, with
-learning-without-forgetting distillation towards the round-0 model's answers on the new samples."""
+learning-without-forgetting distillation towards the round-0 model's answers on the new samples; ``ewc``:
+without the EMA, with elastic weight consolidation (the Fisher of the round-0 model on the original training
+data, ``--replay_dataset``, weighting a pull towards its weights)."""
 
 EMA_GRANULARITIES = ("step", "update")
 """Where ``method=ema`` averages: after every optimizer step (the default; a shadow of the adapters rides
@@ -89,6 +91,8 @@ class CPLConfig:
         ema_granularity: ``step`` (the default: the EMA after every optimizer step) or ``update`` (one blend
             per fine-tune: ``weights = α_u · before + (1 − α_u) · after``); :data:`EMA_GRANULARITIES`.
         lwf_weight: the distillation weight of ``method=lwf`` (``--policy.cofinetune.lwf_weight``).
+        ewc_weight: λ of ``method=ewc`` (``--policy.cofinetune.ewc_weight``; not tuned).
+        ewc_batches: batches of the original data (``--replay_dataset``) the Fisher is estimated on.
         ema_update_decay: α_u of ``ema_granularity=update``; 0 = ``ema_decay ** steps_per_update`` (0.905 at
             the defaults), which moves the weights as far per fine-tune as the per-step EMA moves its shadow
             towards weights that stay put, so the two granularities compare at one effective rate.
@@ -123,6 +127,8 @@ class CPLConfig:
     ema_granularity: str = "step"
     ema_update_decay: float = 0.0
     lwf_weight: float = 1.0
+    ewc_weight: float = 1000.0
+    ewc_batches: int = 20
     train_on: str = "all"
     replay_fraction: float = 0.0
     replay_dataset: str = ""
@@ -164,6 +170,8 @@ class CPLConfig:
             raise ValueError("--policy.path=<checkpoint> is required (a pretrained_model folder).")
         if not self.output_dir:
             raise ValueError("--output_dir=<folder> is required.")
+        if self.method == "ewc" and not self.replay_dataset:
+            raise ValueError("--method=ewc needs --replay_dataset=<the original training dataset's folder>.")
         if self.effective_replay_fraction > 0 and not self.replay_dataset:
             raise ValueError("Replay needs --replay_dataset=<the original training dataset's folder>.")
 

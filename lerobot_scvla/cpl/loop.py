@@ -38,6 +38,7 @@ from lerobot_scvla.cpl.checkpoints import (
     same_stats,
 )
 from lerobot_scvla.cpl.configuration_cpl import CPLConfig
+from lerobot_scvla.cpl.ewc_state import EWC_FILE, write_ewc_state
 from lerobot_scvla.cpl.report import format_rounds, write_results
 from lerobot_scvla.cpl.rollouts import (
     EvalFn,
@@ -108,12 +109,20 @@ def rollout_policy_args(cfg: CPLConfig) -> list[str]:
     return [*args, *cfg.rollout_policy_args]
 
 
-def train_args(cfg: CPLConfig, reference: Path | None = None) -> list[str]:
+def train_args(cfg: CPLConfig, reference: Path | None = None, ewc_state: Path | None = None) -> list[str]:
     """The extra ``lerobot-train`` flags of a fine-tune: fast prompt only, adapters only, the EMA, the LR.
 
-    ``method=lwf`` adds the distillation towards ``reference`` (the round-0 checkpoint).
+    ``method=lwf`` adds the distillation towards ``reference`` (the round-0 checkpoint); ``method=ewc`` the
+    penalty of ``ewc_state``.
     """
     lwf = []
+    if cfg.method == "ewc":
+        if ewc_state is None:
+            raise ValueError("method=ewc needs the EWC state file.")
+        lwf = [
+            f"--policy.cofinetune.ewc_weight={cfg.ewc_weight}",
+            f"--policy.cofinetune.ewc_state={ewc_state}",
+        ]
     if cfg.method == "lwf":
         if reference is None:
             raise ValueError("method=lwf needs the reference checkpoint (round 0).")
@@ -191,6 +200,17 @@ def run_cpl(
 
     rows: list[dict[str, Any]] = []
     ckpt0 = checkpoint_dir(out, 0)
+
+    def ewc_state(ckpt: Path) -> Path | None:
+        """``method=ewc``: the Fisher file of the round-0 model (estimated once; a rerun reuses it)."""
+        if cfg.method != "ewc":
+            return None
+        path = out / EWC_FILE
+        if not path.is_file():
+            figures = write_ewc_state(ckpt, cfg.replay_dataset, path, cfg.ewc_batches, cfg.batch_size)
+            echo(f"CPL: EWC Fisher of round 0 on {figures['batches']} batches of {cfg.replay_dataset}")
+        return path
+
     rdir0 = round_dir(out, 0)
     marker0 = rdir0 / ROUND_MARKER
     if marker0.is_file():
@@ -253,7 +273,8 @@ def run_cpl(
                 run_dir = rdir / f"train-{os.getpid()}"
                 cmd = train_command(
                     train_set, "local/scvla_cpl_buffer", run_dir, cfg.steps_per_update, cfg.batch_size,
-                    policy_path=current, device=cfg.policy.device, extra_args=train_args(cfg, ckpt0),
+                    policy_path=current, device=cfg.policy.device,
+                    extra_args=train_args(cfg, ckpt0, ewc_state(ckpt0)),
                 )  # fmt: skip
                 result = run_train(cmd, run_dir, timeout=timeout)
                 if cfg.update_blend is not None:

@@ -162,6 +162,9 @@ class CoFinetuneConfig:
             (:mod:`lerobot_scvla.policy.distillation`; 0 = off, the default; CPL's ``--method=lwf`` sets it).
         lwf_reference: the frozen reference checkpoint of LwF.
         lwf_temperature: the distillation's softmax temperature.
+        ewc_weight: weight λ of elastic weight consolidation, ``λ Σ F (θ − θ*)²``
+            (:mod:`lerobot_scvla.policy.ewc`; 0 = off, the default; CPL's ``--method=ewc`` sets it).
+        ewc_state: the file of θ* and the Fisher F (:func:`lerobot_scvla.policy.ewc.estimate_fisher`).
     """
 
     fast_weight: float = 1.0
@@ -174,6 +177,8 @@ class CoFinetuneConfig:
     lwf_weight: float = 0.0
     lwf_reference: str = ""
     lwf_temperature: float = 2.0
+    ewc_weight: float = 0.0
+    ewc_state: str = ""
 
     @property
     def family_weights(self) -> dict[str, float]:
@@ -193,6 +198,11 @@ class CoFinetuneConfig:
             )
         if self.lwf_weight < 0 or self.lwf_temperature <= 0:
             raise ValueError("--policy.cofinetune.lwf_weight must be >= 0 and lwf_temperature > 0.")
+        if self.ewc_weight < 0 or (self.ewc_weight > 0 and not self.ewc_state):
+            raise ValueError(
+                "--policy.cofinetune.ewc_weight must be >= 0, and > 0 needs "
+                "--policy.cofinetune.ewc_state=<file>."
+            )
         if self.lwf_weight > 0 and not self.lwf_reference:
             raise ValueError(
                 "--policy.cofinetune.lwf_weight > 0 needs --policy.cofinetune.lwf_reference=<checkpoint>."

@@ -43,6 +43,7 @@ from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
 from lerobot_scvla.policy.decoding import CompiledGrammar, DecodeResult, constrained_decode, free_decode
 from lerobot_scvla.policy.distillation import ReferenceModel, distillation_loss
 from lerobot_scvla.policy.ema import ParameterEMA
+from lerobot_scvla.policy.ewc import EWCPenalty
 from lerobot_scvla.policy.processor_steps import PROMPTS
 from lerobot_scvla.policy.rollout_logging import PolicyRolloutLog, batch_int, batch_normalizer, batch_row
 from lerobot_scvla.policy.slow_system import (
@@ -107,6 +108,7 @@ class SCVLAPolicy(PreTrainedPolicy):
             self.ema = ParameterEMA(trainable, config.adapters.ema_decay)
         self._rng = random.Random(config.cofinetune.prompt_seed)
         self._lwf_reference: ReferenceModel | None = None
+        self._ewc: EWCPenalty | None = None
         self._detect_counts: Counter[str] = Counter()
         bin_ids = [self.tokenizer.encode(str(b)) for b in range(pose_text.BIN_MIN, pose_text.BIN_MAX + 1)]
         self._bin_token_ids = [ids[0] for ids in bin_ids] if all(len(ids) == 1 for ids in bin_ids) else None
@@ -305,6 +307,9 @@ class SCVLAPolicy(PreTrainedPolicy):
         gen_loss = (ce * gen_mask).sum(1) / gen_mask.sum(1).clamp(min=1)
         lit_loss = (ce * lit_mask).sum(1) / lit_mask.sum(1).clamp(min=1)
         per_frame = gen_loss + self.config.cofinetune.literal_loss_weight * lit_loss
+        if self.config.cofinetune.detect_balance and self.training:
+            per_frame = per_frame * self._detect_balance_weights(rendered, rows, families, device)
+        # Continual-learning terms (CPL's lwf / ewc), after the detection balance: it must not scale them.
         lwf = self.config.cofinetune
         if lwf.lwf_weight > 0 and self.training:
             if self._lwf_reference is None:
@@ -313,8 +318,10 @@ class SCVLAPolicy(PreTrainedPolicy):
             per_frame = per_frame + lwf.lwf_weight * distillation_loss(
                 logits, reference, gen_mask, lwf.lwf_temperature
             )
-        if self.config.cofinetune.detect_balance and self.training:
-            per_frame = per_frame * self._detect_balance_weights(rendered, rows, families, device)
+        if lwf.ewc_weight > 0 and self.training:
+            if self._ewc is None:
+                self._ewc = EWCPenalty(lwf.ewc_state)  # a plain object: never saved
+            per_frame = per_frame + lwf.ewc_weight * self._ewc(self)
         info = self._metrics(logits, targets, gen_mask, gen_loss, lit_loss, families)
         if reduction == "none":
             full = torch.zeros(len(rendered), device=device, dtype=per_frame.dtype)

@@ -151,3 +151,16 @@ def test_lwf_fine_tunes_with_the_round_0_model_as_its_reference(cpl_base, tmp_pa
     assert checkpoint_ema(ckpt)["decay"] == 0.0
     rows = json.loads((out / "rounds.json").read_text())["rounds"]
     assert rows[2]["updated"] and rows[2]["train"]["last_loss"] is not None
+
+
+@pytest.mark.slow
+def test_ewc_estimates_the_fisher_once_and_fine_tunes_with_it(cpl_base, tmp_path, render_device):
+    out = tmp_path / "ewc"
+    original = cpl_base.with_name(cpl_base.name + "_data")  # the base's training data (tests/cpl/scripted.py)
+    _run_scripted(cpl_base, out, extra=("--method=ewc", f"--replay_dataset={original}", "--ewc_batches=2"))
+    state = out / "ewc_state.safetensors"
+    assert state.is_file()
+    config = json.loads((out / "checkpoints" / "round_002" / "config.json").read_text())["cofinetune"]
+    assert config["ewc_weight"] == 1000.0 and config["ewc_state"] == str(state)
+    rows = json.loads((out / "rounds.json").read_text())["rounds"]
+    assert rows[2]["updated"] and rows[2]["train"]["last_loss"] is not None
