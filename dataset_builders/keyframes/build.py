@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import logging
-import subprocess
 from pathlib import Path
 from typing import Any
 
@@ -23,22 +22,9 @@ from dataset_builders.keyframes.source import (
 from dataset_builders.keyframes.summary import episode_summary, format_summary, write_summary
 from dataset_builders.keyframes.write import write_keyframe_dataset
 from lerobot_scvla import keys
+from lerobot_scvla.results_file import provenance
 
 logger = logging.getLogger(__name__)
-
-
-def _commit() -> str | None:
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            check=True,
-            cwd=Path(__file__).parent,
-        )
-    except (OSError, subprocess.CalledProcessError):
-        return None
-    return out.stdout.strip()
 
 
 def build_keyframes(cfg: BuildKeyframesConfig) -> dict[str, Any]:
@@ -97,7 +83,7 @@ def build_keyframes(cfg: BuildKeyframesConfig) -> dict[str, Any]:
         "pose_frame": cfg.pose_frame if camera is not None else "base",
         "camera_calibration": None if camera is None else camera.to_json(),
         "rule": vars(cfg.keyframes),
-        "commit": _commit(),
+        "commit": provenance()["commit"],
     }
     path = cfg.resolved_summary_path(output_root)
     write_summary(path, header, summaries)

@@ -10,8 +10,6 @@ Usage::
 
 from __future__ import annotations
 
-import datetime
-import subprocess
 import sys
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -61,20 +59,6 @@ class EvalKeyframesConfig:
             raise ValueError(f"No checkpoint (config.json) at {missing} (--policies).")
 
 
-def _commit() -> str | None:
-    try:
-        out = subprocess.run(
-            ["git", "rev-parse", "HEAD"],
-            capture_output=True,
-            text=True,
-            check=True,
-            cwd=Path(__file__).parent,
-        )
-    except (OSError, subprocess.CalledProcessError):
-        return None
-    return out.stdout.strip()
-
-
 def run(cfg: EvalKeyframesConfig, command: list[str] | None = None) -> dict:
     """Scores every policy, prints the table, writes the results file; returns its JSON."""
     from lerobot_scvla.robot.keyframe_eval import (
@@ -93,6 +77,9 @@ def run(cfg: EvalKeyframesConfig, command: list[str] | None = None) -> dict:
     if cfg.mean_baseline_episodes:
         rows.append(mean_pose_scores(dataset, cfg.mean_baseline_episodes, cfg.episodes))
     print(format_table(rows))
+    from lerobot_scvla.results_file import provenance
+
+    prov = provenance()
     data = results_json(
         rows,
         command=command or [PROG, *sys.argv[1:]],
@@ -103,9 +90,10 @@ def run(cfg: EvalKeyframesConfig, command: list[str] | None = None) -> dict:
             "keyframes": len(rows[0].keyframes) if rows else 0,
             "description": cfg.description,
         },
-        commit=_commit(),
-        created=datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
+        commit=prov["commit"],
+        created=prov["created"],
     )
+    data["lock_sha256"], data["environment"] = prov["lock_sha256"], prov["environment"]
     if cfg.results_file:
         write_json_atomic(Path(cfg.results_file), data)
         print(f"Results: {cfg.results_file}")
