@@ -67,8 +67,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--sim_checkpoint", default=None, help="a simulation SC-VLA pretrained_model folder")
     parser.add_argument(
         "--ft_mode",
-        default="adapters",
-        help="--policy.adapters.finetune_mode of the fine-tune: adapters (LoRA only, the paper's) or full",
+        default="full",
+        help=(
+            "--policy.adapters.finetune_mode of the fine-tune: full (the tiny backbone's language model and "
+            "projector; better here, docs/robot.md) or adapters (LoRA only)"
+        ),
     )
     parser.add_argument("--skip_act", action="store_true")
     parser.add_argument("--results_file", default=None)

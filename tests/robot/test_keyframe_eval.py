@@ -78,7 +78,7 @@ def test_the_simulated_so101_chain_records_builds_fine_tunes_and_scores(tmp_path
     names = [r["name"] for r in data["rows"]]
     assert len(names) == 5 and names[-1].startswith("Mean training keyframe")
     by_name = {r["name"]: r for r in data["rows"]}
-    fine_tuned = by_name["SC-VLA, simulation checkpoint fine-tuned (adapters, fast prompt)"]
+    fine_tuned = by_name["SC-VLA, simulation checkpoint fine-tuned (full, fast prompt)"]
     assert fine_tuned["action_dim"] == 10 and fine_tuned["gripper_accuracy"] is not None
     assert by_name["SC-VLA, simulation checkpoint without fine-tuning"]["gripper_accuracy"] is None
     assert by_name["LeRobot ACT (ResNet-18 from scratch)"]["action_dim"] == 10
