@@ -225,7 +225,7 @@ def test_round_zero_checkpoint_starts_the_ema_at_the_base(tmp_path):
 
 def test_config_checks_and_resume_params():
     with pytest.raises(ValueError, match="method"):
-        CPLConfig(method="ewc")
+        CPLConfig(method="synaptic_intelligence")
     cfg = CPLConfig(method="replay")
     assert cfg.effective_replay_fraction == 0.5 and not cfg.use_ema
     with pytest.raises(ValueError, match="replay_dataset"):
