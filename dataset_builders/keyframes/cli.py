@@ -14,11 +14,9 @@ from __future__ import annotations
 import logging
 import sys
 
-import draccus
-from draccus.utils import ParsingError
-
 from dataset_builders.keyframes.config import BuildKeyframesConfig
 from dataset_builders.keyframes.source import RecordingError
+from lerobot_scvla.cli_parsing import parse_or_exit
 from lerobot_scvla.robot.kinematics import KinematicsError
 
 PROG = "scvla-build-keyframes"
@@ -29,15 +27,7 @@ def main(argv: list[str] | None = None) -> None:
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     for noisy in ("datasets", "httpx", "lerobot.datasets"):
         logging.getLogger(noisy).setLevel(logging.WARNING)
-    try:
-        cfg = draccus.parse(config_class=BuildKeyframesConfig, args=sys.argv[1:] if argv is None else argv)
-    except (ValueError, ParsingError) as exc:
-        # draccus wraps a config's own ValueError ("--output_repo_id is required ...") in a ParsingError.
-        cause = exc
-        while isinstance(cause, ParsingError) and cause.__cause__ is not None:
-            cause = cause.__cause__
-        print(f"{PROG}: {cause}", file=sys.stderr)
-        sys.exit(2)
+    cfg = parse_or_exit(BuildKeyframesConfig, PROG, argv)
     from dataset_builders.keyframes.build import build_keyframes
 
     try:

@@ -14,9 +14,7 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import draccus
-from draccus.utils import ParsingError
-
+from lerobot_scvla.cli_parsing import parse_or_exit
 from lerobot_scvla.dataset_io import write_json_atomic
 
 PROG = "scvla-eval-keyframes"
@@ -102,12 +100,5 @@ def run(cfg: EvalKeyframesConfig, command: list[str] | None = None) -> dict:
 
 def main(argv: list[str] | None = None) -> None:
     """Entry point: bad flags exit 2 with one line."""
-    try:
-        cfg = draccus.parse(config_class=EvalKeyframesConfig, args=sys.argv[1:] if argv is None else argv)
-    except (ValueError, ParsingError) as exc:
-        cause = exc
-        while isinstance(cause, ParsingError) and cause.__cause__ is not None:
-            cause = cause.__cause__
-        print(f"{PROG}: {cause}", file=sys.stderr)
-        sys.exit(2)
+    cfg = parse_or_exit(EvalKeyframesConfig, PROG, argv)
     run(cfg)

@@ -36,10 +36,9 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import draccus
-from draccus.utils import ParsingError
 from lerobot.robots.config import RobotConfig
 
+from lerobot_scvla.cli_parsing import parse_or_exit
 from lerobot_scvla.robot import so101
 from lerobot_scvla.robot.camera_calibration import CameraCalibration, read_camera_calibration
 from lerobot_scvla.robot.kinematics import urdf_joint_names, urdf_link_names
@@ -231,14 +230,7 @@ def main(argv: list[str] | None = None) -> None:
     """Entry point: bad flags or a robot / URDF / camera / calibration mismatch exit 2 with one line."""
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     register_robots()
-    try:
-        cfg = draccus.parse(config_class=RolloutConfig, args=sys.argv[1:] if argv is None else argv)
-    except (ValueError, ParsingError) as exc:
-        cause: BaseException = exc
-        while isinstance(cause, ParsingError) and cause.__cause__ is not None:
-            cause = cause.__cause__
-        print(f"{PROG}: {cause}", file=sys.stderr)
-        sys.exit(2)
+    cfg = parse_or_exit(RolloutConfig, PROG, argv)
     try:
         report = run(cfg)
     except RolloutError as exc:
