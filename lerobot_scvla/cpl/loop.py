@@ -115,23 +115,23 @@ def train_args(cfg: CPLConfig, reference: Path | None = None, ewc_state: Path | 
     ``method=lwf`` adds the distillation towards ``reference`` (the round-0 checkpoint); ``method=ewc`` the
     penalty of ``ewc_state``.
     """
-    lwf = []
+    regularizer: list[str] = []
     if cfg.method == "ewc":
         if ewc_state is None:
             raise ValueError("method=ewc needs the EWC state file.")
-        lwf = [
+        regularizer = [
             f"--policy.cofinetune.ewc_weight={cfg.ewc_weight}",
             f"--policy.cofinetune.ewc_state={ewc_state}",
         ]
     if cfg.method == "lwf":
         if reference is None:
             raise ValueError("method=lwf needs the reference checkpoint (round 0).")
-        lwf = [
+        regularizer = [
             f"--policy.cofinetune.lwf_weight={cfg.lwf_weight}",
             f"--policy.cofinetune.lwf_reference={reference}",
         ]
     return [
-        *lwf,
+        *regularizer,
         *FAST_ONLY_FAMILIES,
         "--policy.adapters.finetune_mode=adapters",
         f"--policy.adapters.ema_decay={cfg.ema_decay if cfg.use_ema else 0.0}",

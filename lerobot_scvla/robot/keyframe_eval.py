@@ -123,6 +123,22 @@ class PolicyScores:
         }
 
 
+def episode_rows(dataset: Any, episodes: list[int] | None) -> list[int]:
+    """The rows of ``episodes`` (all for None; unknown episodes have none), from the episodes' index ranges.
+
+    No frame is read or decoded to find them.
+    """
+    if episodes is None:
+        return list(range(len(dataset)))
+    table = dataset.meta.episodes
+    rows: list[int] = []
+    known = range(dataset.meta.total_episodes)
+    for episode in sorted(set(int(e) for e in episodes) & set(known)):
+        start, end = int(table[episode]["dataset_from_index"]), int(table[episode]["dataset_to_index"])
+        rows.extend(range(start, end))
+    return rows
+
+
 def _observation(item: dict[str, Any], input_keys: list[str], task: str | None) -> dict[str, Any]:
     obs: dict[str, Any] = {key: item[key][None] for key in input_keys}
     obs["task"] = [task if task is not None else str(item.get("task", ""))]
@@ -158,14 +174,11 @@ def evaluate_policy(
             f"features: {sorted(dataset.features)}); build the keyframes with --rename_map onto the policy's "
             "camera key."
         )
-    wanted = None if episodes is None else set(int(e) for e in episodes)
     scores = []
     with torch.no_grad():
-        for i in range(len(dataset)):
+        for i in episode_rows(dataset, episodes):
             item = dataset[i]
             episode = int(item["episode_index"])
-            if wanted is not None and episode not in wanted:
-                continue
             policy.reset()
             action = post(policy.select_action(pre(_observation(item, input_keys, task))))
             predicted = action.reshape(-1).detach().cpu().numpy().astype(np.float64)
@@ -182,16 +195,14 @@ def mean_pose_scores(dataset: Any, train_episodes: list[int], episodes: list[int
     The pose's directions are the mean directions (normalized); the gripper, the majority state. A policy
     that does not beat it has learned nothing about the image.
     """
-    train, test = [], []
-    wanted = None if episodes is None else set(int(e) for e in episodes)
-    for i in range(len(dataset)):
+    train = [
+        dataset[i][keys.ACTION].numpy().astype(np.float64) for i in episode_rows(dataset, train_episodes)
+    ]
+    test = []
+    for i in episode_rows(dataset, episodes):
         item = dataset[i]
-        episode = int(item["episode_index"])
-        action = item[keys.ACTION].numpy().astype(np.float64)
-        if episode in train_episodes:
-            train.append(action)
-        if wanted is None or episode in wanted:
-            test.append((episode, int(item.get("keyframe.frame_index", item["frame_index"])), action))
+        frame = int(item.get("keyframe.frame_index", item["frame_index"]))
+        test.append((int(item["episode_index"]), frame, item[keys.ACTION].numpy().astype(np.float64)))
     if not train:
         raise ValueError(f"No keyframe of the training episodes {train_episodes} is in the dataset.")
     mean = np.mean(train, axis=0)
