@@ -1,8 +1,9 @@
 """``SCVLAPolicy``: one vision-language model, prompted as the fast system (a pose) or the slow system.
 
-Training (``forward``): every frame's prompt families come rendered by the pre-processor
-(:class:`~lerobot_scvla.policy.processor_steps.PromptStep`); the policy samples one family per frame with the
-config's weights among those the frame supports, tokenizes the answer in the grammar's pieces and computes
+Training (``forward``): every frame's prompt families come rendered and tokenized by the pre-processor
+(:class:`~lerobot_scvla.policy.processor_steps.PromptStep`, then
+:class:`~lerobot_scvla.policy.processor_tokenizer.TokenizePromptsStep`: answers in the grammar's pieces); the
+policy samples one family per frame with the config's weights among those the frame supports and computes
 cross-entropy on answer tokens only: the generated (slot) tokens with weight 1, the forced literal tokens and
 the end token with ``literal_loss_weight`` (they never matter for constrained decoding; a small weight keeps
 free generation usable for comparison).
@@ -38,6 +39,7 @@ from torch import Tensor
 
 from lerobot_scvla import keys
 from lerobot_scvla.experts.factory import make_expert
+from lerobot_scvla.policy.answer_loss import answer_metrics, soft_bin_loss
 from lerobot_scvla.policy.backbones import asset_files, make_backbone
 from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
 from lerobot_scvla.policy.decoding import CompiledGrammar, DecodeResult, constrained_decode, free_decode
@@ -45,6 +47,12 @@ from lerobot_scvla.policy.distillation import ReferenceModel, distillation_loss
 from lerobot_scvla.policy.ema import ParameterEMA
 from lerobot_scvla.policy.ewc import EWCPenalty
 from lerobot_scvla.policy.processor_steps import PROMPTS
+from lerobot_scvla.policy.processor_tokenizer import (
+    ANSWER_GENERATED,
+    ANSWER_IDS,
+    PROMPT_IDS,
+    TOKENIZER_FINGERPRINT,
+)
 from lerobot_scvla.policy.rollout_logging import PolicyRolloutLog, batch_int, batch_normalizer, batch_row
 from lerobot_scvla.policy.slow_system import (
     EpisodeState,
@@ -96,6 +104,7 @@ class SCVLAPolicy(PreTrainedPolicy):
         self.config: SCVLAConfig = config
         self.backbone = make_backbone(config, assets_dir)
         self.tokenizer = self.backbone.tokenizer
+        self.tokenizer_fingerprint = str(self.tokenizer.fingerprint)
         self.answer_grammars = prompts.family_grammars(config.with_gripper)
         self.grammars = {
             family: CompiledGrammar.compile(grammar, self.tokenizer)
@@ -253,6 +262,25 @@ class SCVLAPolicy(PreTrainedPolicy):
         """Forgets the detection answer counts that ``detect_balance`` weights by."""
         self._detect_counts = Counter()
 
+    def check_tokenized(self, batch: dict[str, Any]) -> None:
+        """Refuses ids that the pre-processor made with another vocabulary than the backbone's.
+
+        Raises:
+            ValueError: if the batch's tokenizer fingerprint is not this policy's.
+        """
+        fingerprint = batch.get(TOKENIZER_FINGERPRINT)
+        if fingerprint is not None and fingerprint != self.tokenizer_fingerprint:
+            raise ValueError(
+                f"The pre-processor tokenized this batch with another vocabulary ({str(fingerprint)[:12]}) "
+                f"than the policy's backbone ({self.tokenizer_fingerprint[:12]}): build the processors from "
+                "the same checkpoint as the policy (lerobot-train / lerobot-eval do so with --policy.path)."
+            )
+
+    def prompt_ids(self, entry: dict[str, Any]) -> list[int]:
+        """A rendered family's prompt ids: the pre-processor's, else the text tokenized here."""
+        ids = entry.get(PROMPT_IDS)
+        return list(ids) if ids is not None else self.tokenizer.encode(entry["text"])
+
     def _sample_family(self, rendered: dict[str, dict[str, Any]]) -> str | None:
         weights = self.config.family_weights
         options = [f for f in prompts.FAMILIES if f in rendered and rendered[f]["answer"] is not None]
@@ -273,17 +301,22 @@ class SCVLAPolicy(PreTrainedPolicy):
             raise ValueError(
                 "The batch has no rendered prompts: run it through SC-VLA's pre-processor first."
             )
+        self.check_tokenized(batch)
         rows, families, images, prompt_ids, answers, generated = [], [], [], [], [], []
         for i, frame in enumerate(rendered):
             family = self._sample_family(frame)
             imgs = self.family_images(batch, family, i) if family else None
             if family is None or imgs is None:
                 continue
-            ids, gen = self.grammars[family].answer_ids(frame[family]["answer"])
+            entry = frame[family]
+            if ANSWER_IDS in entry:
+                ids, gen = list(entry[ANSWER_IDS]), list(entry[ANSWER_GENERATED])
+            else:  # a pre-processor saved before tokenization was its step
+                ids, gen = self.grammars[family].answer_ids(entry["answer"])
             rows.append(i)
             families.append(family)
             images.append(imgs)
-            prompt_ids.append(self.tokenizer.encode(frame[family]["text"]))
+            prompt_ids.append(self.prompt_ids(entry))
             answers.append(ids)
             generated.append(gen)
         if not rows:
@@ -303,7 +336,9 @@ class SCVLAPolicy(PreTrainedPolicy):
         )
         ce = ce.view(len(rows), width)
         if self.config.ablations.bin_label_sigma > 0 and self._bin_token_ids is not None:
-            ce = self._soft_bin_loss(logits, targets, gen_mask, ce)
+            ce = soft_bin_loss(
+                logits, targets, gen_mask, ce, self._bin_token_ids, self.config.ablations.bin_label_sigma
+            )
         gen_loss = (ce * gen_mask).sum(1) / gen_mask.sum(1).clamp(min=1)
         lit_loss = (ce * lit_mask).sum(1) / lit_mask.sum(1).clamp(min=1)
         per_frame = gen_loss + self.config.cofinetune.literal_loss_weight * lit_loss
@@ -322,7 +357,7 @@ class SCVLAPolicy(PreTrainedPolicy):
             if self._ewc is None:
                 self._ewc = EWCPenalty(lwf.ewc_state)  # a plain object: never saved
             per_frame = per_frame + lwf.ewc_weight * self._ewc(self)
-        info = self._metrics(logits, targets, gen_mask, gen_loss, lit_loss, families)
+        info = answer_metrics(logits, targets, gen_mask, gen_loss, lit_loss, families, self._bin_token_ids)
         if reduction == "none":
             full = torch.zeros(len(rendered), device=device, dtype=per_frame.dtype)
             full[torch.as_tensor(rows, device=device)] = per_frame
@@ -349,67 +384,6 @@ class SCVLAPolicy(PreTrainedPolicy):
         weights = [1.0 if a is None else total / (2.0 * self._detect_counts[a]) for a in answers]
         return torch.as_tensor(weights, device=device)
 
-    def _soft_bin_loss(self, logits: Tensor, targets: Tensor, gen_mask: Tensor, ce: Tensor) -> Tensor:
-        """Replaces the loss of generated bin tokens by cross-entropy against a Gaussian over nearby bins."""
-        bin_ids = torch.as_tensor(self._bin_token_ids, device=logits.device)
-        lookup = torch.full((self.tokenizer.vocab_size,), -1, dtype=torch.long, device=logits.device)
-        lookup[bin_ids] = torch.arange(len(bin_ids), device=logits.device)
-        target_bin = lookup[targets.clamp(min=0)]
-        sel = gen_mask & (target_bin >= 0)
-        if not bool(sel.any()):
-            return ce
-        logp = torch.log_softmax(logits[sel].float(), dim=-1)[:, bin_ids]
-        grid = torch.arange(len(bin_ids), device=logits.device, dtype=torch.float32)
-        soft = torch.exp(
-            -0.5
-            * ((grid[None] - target_bin[sel][:, None].float()) / self.config.ablations.bin_label_sigma) ** 2
-        )
-        soft = soft / soft.sum(-1, keepdim=True)
-        out = ce.clone()
-        out[sel] = -(soft * logp).sum(-1)
-        return out
-
-    def _metrics(
-        self,
-        logits: Tensor,
-        targets: Tensor,
-        gen_mask: Tensor,
-        gen_loss: Tensor,
-        lit_loss: Tensor,
-        families: list[str],
-    ) -> dict[str, float]:
-        with torch.no_grad():
-            pred = logits.argmax(-1)
-            correct = (pred == targets) & gen_mask
-            info: dict[str, float] = {
-                "answer_loss": float(gen_loss.mean()),
-                "literal_loss": float(lit_loss.mean()),
-                "answer_token_acc": float(correct.sum() / gen_mask.sum().clamp(min=1)),
-            }
-            # Under DDP (accelerate launch) LeRobot reduces the logged metrics across ranks by position: every
-            # rank must log the same keys in the same order, so an absent family logs 0 there.
-            distributed = torch.distributed.is_available() and torch.distributed.is_initialized()
-            for family in prompts.FAMILIES:
-                sel = [j for j, f in enumerate(families) if f == family]
-                if sel:
-                    info[f"loss_{family}"] = float(gen_loss[sel].mean())
-                elif distributed:
-                    info[f"loss_{family}"] = 0.0
-            pose_rows = [j for j, f in enumerate(families) if f in (prompts.FAST, prompts.CORRECT)]
-            if distributed and not pose_rows and self._bin_token_ids is not None:
-                info["pose_bin_mae"] = 0.0
-            if pose_rows and self._bin_token_ids is not None:
-                bin_ids = torch.as_tensor(self._bin_token_ids, device=logits.device)
-                sub = logits[pose_rows][..., bin_ids].argmax(-1) + pose_text.BIN_MIN
-                tgt = targets[pose_rows]
-                mask = gen_mask[pose_rows]
-                lookup = torch.full((self.tokenizer.vocab_size,), 0, dtype=torch.long, device=logits.device)
-                lookup[bin_ids] = torch.arange(pose_text.BIN_MIN, pose_text.BIN_MAX + 1, device=logits.device)
-                tgt_bins = lookup[tgt.clamp(min=0)]
-                err = (sub - tgt_bins).abs().float()
-                info["pose_bin_mae"] = float((err * mask).sum() / mask.sum().clamp(min=1))
-        return info
-
     # ------------------------------------------------------------------------------------- inference
 
     def reset(self) -> None:
@@ -427,14 +401,21 @@ class SCVLAPolicy(PreTrainedPolicy):
 
     @torch.no_grad()
     def ask(
-        self, family: str, text: str, images: list[tuple[str, Tensor]], temperature: float = 0.0
+        self,
+        family: str,
+        text: str,
+        images: list[tuple[str, Tensor]],
+        temperature: float = 0.0,
+        prompt_ids: list[int] | None = None,
     ) -> DecodeResult:
         """Answers one prompt of ``family`` about ``images`` (constrained, unless the config says not).
 
         ``temperature > 0`` samples the answer in the grammar (the "Fast x(n+1)" baseline) instead of
-        taking the most likely one.
+        taking the most likely one. ``prompt_ids``: the pre-processor's ids of ``text`` (else it is
+        tokenized here: the slow system's prompts, rendered at decision time).
         """
-        session = self.backbone.start_session(images, self.tokenizer.encode(text))
+        ids = prompt_ids if prompt_ids is not None else self.tokenizer.encode(text)
+        session = self.backbone.start_session(images, ids)
         if self.config.ablations.constrained_decoding:
             if temperature > 0 and not hasattr(self, "_sampler"):
                 self._sampler = torch.Generator().manual_seed(self.config.cofinetune.prompt_seed)
@@ -493,8 +474,9 @@ class SCVLAPolicy(PreTrainedPolicy):
 
     def _fast_pose(self, batch: dict[str, Any], i: int, trace: SlowTrace) -> np.ndarray:
         """The fast system: the pose prompt about the front image, answered greedily."""
-        text = self._fast_prompt(batch, i)
-        result = self.ask(prompts.FAST, text, self.family_images(batch, prompts.FAST, i) or [])
+        text, ids = self._fast_prompt(batch, i)
+        images = self.family_images(batch, prompts.FAST, i) or []
+        result = self.ask(prompts.FAST, text, images, prompt_ids=ids)
         trace.prompts[prompts.FAST] = text
         trace.answers[prompts.FAST] = result.text
         trace.decision = "fast pose"
@@ -509,12 +491,16 @@ class SCVLAPolicy(PreTrainedPolicy):
             return pose
         return np.append(pose, self._fast_gripper.get(i, 1.0))
 
-    def _fast_prompt(self, batch: dict[str, Any], i: int) -> str:
+    def _fast_prompt(self, batch: dict[str, Any], i: int) -> tuple[str, list[int] | None]:
+        """Env ``i``'s fast prompt and the pre-processor's ids of it (``None`` where it has none)."""
         rendered = batch.get(PROMPTS)
         if rendered is not None and prompts.FAST in rendered[i]:
-            return rendered[i][prompts.FAST]["text"]
+            self.check_tokenized(batch)
+            entry = rendered[i][prompts.FAST]
+            ids = entry.get(PROMPT_IDS)
+            return entry["text"], (list(ids) if ids is not None else None)
         task = batch.get("task")
-        return prompts.render_fast_prompt(task[i] if isinstance(task, list) else str(task))
+        return prompts.render_fast_prompt(task[i] if isinstance(task, list) else str(task)), None
 
     def slow_observation(self, batch: dict[str, Any], i: int, attempt: int = 0) -> SlowObservation:
         """What the slow system and its experts see of env ``i`` (images, depth, camera, executed pose)."""

@@ -4,6 +4,7 @@ Pre-processing::
 
     rename_observations_processor -> to_batch_processor -> scvla_resize_images -> device_processor
     -> scvla_pack_poses -> normalizer_processor -> scvla_unpack_poses -> scvla_prompt_processor
+    -> scvla_tokenize_prompts
 
 Post-processing::
 
@@ -38,6 +39,7 @@ from lerobot_scvla.policy.processor_steps import (
     StopPoseStep,
     UnpackPosesStep,
 )
+from lerobot_scvla.policy.processor_tokenizer import TokenizePromptsStep
 
 
 def normalized_observation_keys(config: SCVLAConfig) -> set[str]:
@@ -49,6 +51,7 @@ def make_scvla_pre_post_processors(
     config: SCVLAConfig,
     dataset_stats: dict[str, dict[str, torch.Tensor]] | None = None,
     dataset_meta: Any | None = None,
+    tokenizer: Any | None = None,
 ) -> tuple[
     PolicyProcessorPipeline[dict[str, Any], dict[str, Any]],
     PolicyProcessorPipeline[PolicyAction, PolicyAction],
@@ -59,6 +62,8 @@ def make_scvla_pre_post_processors(
         config: the policy config (its ``input_features`` / ``output_features`` are set by ``make_policy``).
         dataset_stats: the dataset's statistics (``action`` min / max are required for training).
         dataset_meta: the dataset's metadata (unused; accepted for LeRobot's factory).
+        tokenizer: the tokenizer of ``scvla_tokenize_prompts`` (e.g. a policy's own); ``None`` loads the
+            tokenizer a fresh ``config.backbone`` has.
 
     Returns:
         ``(preprocessor, postprocessor)``.
@@ -76,6 +81,13 @@ def make_scvla_pre_post_processors(
         steps.normalize,
         UnpackPosesStep(),
         PromptStep(end_state_key=config.end_state_key),
+        TokenizePromptsStep(
+            backbone=config.backbone,
+            chat_template=config.hf.chat_template,
+            trust_remote_code=config.hf.trust_remote_code,
+            revision=config.hf.revision,
+            tokenizer=tokenizer,
+        ),
     ]
     output_steps = [
         steps.unnormalize,

@@ -3,6 +3,7 @@
 Pre-processing (see :func:`lerobot_scvla.policy.processor_scvla.make_scvla_pre_post_processors`)::
 
     rename -> batch -> resize RGB -> device -> pack poses -> normalize -> unpack poses -> render prompts
+    -> tokenize prompts (:mod:`lerobot_scvla.policy.processor_tokenizer`)
 
 * :class:`PackPosesStep` / :class:`UnpackPosesStep` put the attempt pose, the expert candidates and two
   reference rows (all zeros, all ones) beside the ``action`` for the duration of LeRobot's normalizer, so they
@@ -127,7 +128,7 @@ class ResizeImagesStep(ProcessorStep):
         return out
 
 
-class _SameFeatures(ProcessorStep):
+class SameFeaturesStep(ProcessorStep):
     """A step that changes values, not the pipeline's features (shapes and keys)."""
 
     @override
@@ -139,7 +140,7 @@ class _SameFeatures(ProcessorStep):
 
 @ProcessorStepRegistry.register(name="scvla_pack_poses")
 @dataclass
-class PackPosesStep(_SameFeatures):
+class PackPosesStep(SameFeaturesStep):
     """Stacks ``[action, zeros, ones, attempt pose, candidates...]`` in the action slot (before normalizing).
 
     Attributes:
@@ -208,7 +209,7 @@ class PackPosesStep(_SameFeatures):
 
 @ProcessorStepRegistry.register(name="scvla_unpack_poses")
 @dataclass
-class UnpackPosesStep(_SameFeatures):
+class UnpackPosesStep(SameFeaturesStep):
     """Undoes :class:`PackPosesStep` after the normalizer and exposes the normalized poses and affine map."""
 
     @override
@@ -276,7 +277,7 @@ def _tasks(comp: dict[str, Any], batch: int) -> list[str]:
 
 @ProcessorStepRegistry.register(name="scvla_prompt_processor")
 @dataclass
-class PromptStep(_SameFeatures):
+class PromptStep(SameFeaturesStep):
     """Renders each frame's prompt families (and answers where labels exist) from its numeric facts.
 
     Which families a frame gets:
@@ -380,7 +381,7 @@ class PromptStep(_SameFeatures):
 
 @ProcessorStepRegistry.register(name="scvla_stop_pose")
 @dataclass
-class StopPoseStep(_SameFeatures):
+class StopPoseStep(SameFeaturesStep):
     """After unnormalizing: NaN rows (the policy's "done, stop") -> the stop pose; other rows orthonormalized.
 
     A 7-DoF action (10 floats) is handled on its pose; its ``gripper_open`` is kept (1, open, on a stop row).
@@ -434,6 +435,7 @@ __all__ = [
     "PackPosesStep",
     "PromptStep",
     "ResizeImagesStep",
+    "SameFeaturesStep",
     "StopPoseStep",
     "UnpackPosesStep",
     "nearest_candidate",

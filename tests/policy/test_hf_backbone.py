@@ -91,6 +91,27 @@ def test_grammars_compile_to_the_models_tokenizer_with_multi_token_numbers(tiny_
 
 
 @pytest.mark.parametrize("arch", ARCHS)
+def test_the_tokenize_step_loads_the_backbones_tokenizer_by_name(tiny_models, arch):
+    """The pre-processor's step tokenizes as the backbone does, end token of the prompt format included."""
+    from lerobot_scvla.policy.processor_tokenizer import TokenizePromptsStep
+
+    backbone = _backbone(tiny_models[arch])
+    step = TokenizePromptsStep(backbone=tiny_models[arch])
+    assert step.fingerprint == backbone.tokenizer.fingerprint
+    assert step.tokenizer.eos_id == backbone.tokenizer.eos_id
+    text = prompts.render_fast_prompt("open the drawer")
+    assert step.tokenizer.encode(text) == backbone.tokenizer.encode(text)
+    values = prompts.pose_answer([3, -7, 12, 0, 1, -1, 49, -49, 50])
+    ids, generated = step.answer_ids(prompts.FAST, values)
+    from lerobot_scvla.policy.decoding import CompiledGrammar
+
+    assert (ids, generated) == CompiledGrammar.compile(prompts.POSE_GRAMMAR, backbone.tokenizer).answer_ids(
+        values
+    )
+    assert step.state_dict() == {}  # a Hugging Face tokenizer reloads by name, not from the state file
+
+
+@pytest.mark.parametrize("arch", ARCHS)
 def test_teacher_forced_logits_match_decoding(tiny_models, arch):
     """Training (left-padded batch, several images) and decoding (KV cache, fed tokens) agree."""
     from lerobot_scvla.policy.decoding import CompiledGrammar
@@ -285,7 +306,7 @@ def test_trust_remote_code_is_off_unless_asked_and_reaches_from_pretrained(tiny_
 def test_clear_errors(tiny_models, tmp_path, monkeypatch):
     from transformers import AutoProcessor, LlamaConfig, LlamaForCausalLM
 
-    from lerobot_scvla.policy.backbones import hf
+    from lerobot_scvla.policy.backbones import hf, hf_tokens
 
     with pytest.raises(ValueError, match=r"(?s)neither a registered backbone.*registered backbones: tiny"):
         _backbone("no-such-org/no-such-model")
@@ -318,7 +339,8 @@ def test_clear_errors(tiny_models, tmp_path, monkeypatch):
     shutil.copytree(tiny_models["qwen2_vl"], no_chat)
     (no_chat / "chat_template.jinja").unlink()
     plain = _backbone(str(no_chat)).eval()
-    assert plain.prompt_format == hf.PROCESSOR_FORMAT and plain.describe()["prompt_format"] == "processor"
+    assert plain.prompt_format == hf_tokens.PROCESSOR_FORMAT
+    assert plain.describe()["prompt_format"] == "processor"
     assert plain.image_token == "<|image_pad|>"
     assert plain.tokenizer.eos_id == plain.processor.tokenizer.eos_token_id
     with torch.no_grad():
@@ -327,7 +349,7 @@ def test_clear_errors(tiny_models, tmp_path, monkeypatch):
     from lerobot_scvla.testing.hf_tiny import QWEN2_VL_CHAT_TEMPLATE
 
     templated = _backbone(str(no_chat), hf={"chat_template": QWEN2_VL_CHAT_TEMPLATE})
-    assert templated.chat_template and templated.prompt_format == hf.CHAT_TEMPLATE_FORMAT
+    assert templated.chat_template and templated.prompt_format == hf_tokens.CHAT_TEMPLATE_FORMAT
     assert templated.tokenizer.hf.convert_ids_to_tokens(templated.tokenizer.eos_id) == "<|im_end|>"
 
     # A processor with neither a chat template nor an image token: an error naming the model and the flag.
@@ -370,7 +392,8 @@ def _paligemma_warnings(monkeypatch) -> list[str]:
 def test_paligemma_without_chat_template_trains_and_reloads(tiny_models, dataset, tmp_path):
     from transformers import AutoProcessor
 
-    from lerobot_scvla.policy.backbones.hf import HF_BACKBONE_FILE, PROCESSOR_FORMAT
+    from lerobot_scvla.policy.backbones.hf import HF_BACKBONE_FILE
+    from lerobot_scvla.policy.backbones.hf_tokens import PROCESSOR_FORMAT
     from lerobot_scvla.policy.modeling_scvla import SCVLAPolicy
 
     base = tiny_models["paligemma"]
@@ -498,8 +521,12 @@ def test_lerobot_train_then_policy_path(tiny_models, synthetic_root, dataset, tm
     policy = SCVLAPolicy.from_pretrained(ckpt)
     pre, post = make_pre_post_processors(policy.config, pretrained_path=str(ckpt))
     obs = pre(env_observation(dataset, [0, 1], attempt=0))
+    assert (
+        obs["scvla.tokenizer_fingerprint"] == policy.tokenizer_fingerprint
+    )  # the saved step reloads by name
     for i in range(2):
         text = obs["scvla.prompts"][i]["fast"]["text"]
+        assert obs["scvla.prompts"][i]["fast"]["prompt_ids"] == policy.tokenizer.encode(text)
         result = policy.ask(prompts.FAST, text, policy.family_images(obs, prompts.FAST, i))
         assert result.parsed and prompts.POSE_GRAMMAR.parse(result.text) == result.values
     action = post(policy.select_action(obs))

@@ -5,14 +5,15 @@ found in the local Hugging Face cache when offline, or a local folder), its base
 from ``peft`` on the language model's linear layers (:attr:`AdaptersConfig.targets`, rank / alpha /
 dropout from ``lora_rank`` / ``lora_alpha`` / ``lora_dropout``) and, only where asked, whole modules trained
 beside them (:attr:`HFBackboneConfig.trainable_modules`, e.g. the multimodal projector). No new head or token
-is needed: the answer grammars compile to the model's own tokenizer (:class:`HFTokenizer`), whose numbers may
-split into several tokens.
+is needed: the answer grammars compile to the model's own tokenizer
+(:class:`~lerobot_scvla.policy.backbones.hf_tokens.HFTokenizer`), whose numbers may split into several tokens.
 
-A prompt is written in one of two formats (:data:`PROMPT_FORMATS`, recorded in :data:`HF_BACKBONE_FILE`):
+A prompt is written in one of two formats (``hf_tokens.PROMPT_FORMATS``, recorded in
+:data:`HF_BACKBONE_FILE`):
 
 * ``chat_template`` (a model with a chat template, or ``--policy.hf.chat_template``): the model's own chat,
   one user turn with the images (captioned when there are several) and the prompt text, rendered with the
-  generation prompt; the answer ends with the chat's end-of-turn token (:func:`end_of_turn_id`).
+  generation prompt; the answer ends with the chat's end-of-turn token (``hf_tokens.end_of_turn_id``).
 * ``processor`` (a model without a chat template, e.g. PaliGemma's checkpoints): the processor's own prompt
   format, the processor's image token once per image before the prompt text (with one line naming the
   images in order when there are several); the processor builds the prefix from it (PaliGemma: the image
@@ -44,10 +45,10 @@ from torch import nn
 from lerobot_scvla.policy.backbones.base import ImageList, VLMBackbone
 from lerobot_scvla.policy.backbones.hf_loading import load_hf_parts, resolve_dtype
 from lerobot_scvla.policy.backbones.hf_tokens import (
+    PROCESSOR_FORMAT,
     PROMPT_SENTINEL,
-    HFTokenizer,
-    end_of_turn_id,
-    has_chat_template,
+    choose_prompt_format,
+    make_hf_tokenizer,
     processor_image_token,
 )
 from lerobot_scvla.policy.text import prompts
@@ -62,11 +63,6 @@ HF_BACKBONE_VERSION = 1
 ALL_LINEAR = "all-linear"
 """``hf_lora_targets`` entry: every linear layer of the language model."""
 
-CHAT_TEMPLATE_FORMAT = "chat_template"
-"""Prompt format: one user turn rendered by the chat template (the model's or ``hf_chat_template``)."""
-PROCESSOR_FORMAT = "processor"
-"""Prompt format without a chat template: image tokens, then the text; the processor does the rest."""
-PROMPT_FORMATS: tuple[str, ...] = (CHAT_TEMPLATE_FORMAT, PROCESSOR_FORMAT)
 
 IMAGE_NAMES: dict[str, str] = {
     prompts.FRONT_IMAGE: "before the attempt",
@@ -143,15 +139,14 @@ class HFBackbone(VLMBackbone):
         self.model_type = str(getattr(model.config, "model_type", type(model).__name__))
         self.chat_template = config.hf.chat_template or None
         self.image_token = processor_image_token(processor)
-        self.prompt_format = self._choose_prompt_format()
+        self.prompt_format = choose_prompt_format(processor, self.chat_template, self.name, self.model_type)
         self._answer_token_type = _ANSWER_TOKEN_TYPE.get(self.model_type, 0)
         self._templates: dict[tuple[str, ...], tuple[str, str]] = {}
         for p in self.model.parameters():
             p.requires_grad_(False)
         out_emb = self.model.get_output_embeddings()
         logit_width = out_emb.weight.shape[0] if out_emb is not None else len(processor.tokenizer)
-        eos_id = end_of_turn_id(processor, self.chat_template, self.prompt_format == CHAT_TEMPLATE_FORMAT)
-        self.tokenizer = HFTokenizer(processor.tokenizer, eos_id, logit_width)
+        self.tokenizer = make_hf_tokenizer(processor, self.chat_template, self.prompt_format, logit_width)
         self.lora_modules: list[str] = []
         if config.adapters.rank > 0:
             self.lora_modules = self._inject_lora(config)
@@ -173,31 +168,6 @@ class HFBackbone(VLMBackbone):
     def device(self) -> torch.device:
         """Where the weights are."""
         return next(self.model.parameters()).device
-
-    def _choose_prompt_format(self) -> str:
-        """The chat template (``hf_chat_template``, else the model's), else the processor's own format.
-
-        Raises:
-            ValueError: if the processor has neither a chat template nor an image token.
-        """
-        if self.chat_template is not None:
-            fmt, why = CHAT_TEMPLATE_FORMAT, "the chat template of --policy.hf.chat_template"
-        elif has_chat_template(self.processor):
-            fmt, why = CHAT_TEMPLATE_FORMAT, "the model's chat template"
-        elif self.image_token is not None:
-            fmt = PROCESSOR_FORMAT
-            why = (
-                f"no chat template: {type(self.processor).__name__}'s own format, "
-                f"{self.image_token!r} once per image before the prompt text"
-            )
-        else:
-            raise ValueError(
-                f"{self.name!r} ({self.model_type}) has neither a chat template nor an image token in its "
-                f"processor ({type(self.processor).__name__}), so SC-VLA cannot place its images and prompt; "
-                "pass a chat template with --policy.hf.chat_template='<jinja template>' (docs/backbones.md)."
-            )
-        logging.info("HF backbone %r (%s): prompt format %r (%s).", self.name, self.model_type, fmt, why)
-        return fmt
 
     # ------------------------------------------------------------------------------------- adapters
 

@@ -58,6 +58,38 @@ def resolve_model_name(name: str) -> str:
     return name
 
 
+def load_hf_processor(
+    name: str, trust_remote_code: bool = False, revision: str | None = None, model_type: str = "?"
+) -> Any:
+    """Loads an image-text-to-text model's processor (its image processor and tokenizer), with clear errors.
+
+    Args:
+        name: a Hub id or a local folder.
+        trust_remote_code: let ``transformers`` run code shipped with the model (only when asked).
+        revision: a Hub revision, ``None`` for the default.
+        model_type: the model's type, for the messages.
+
+    Raises:
+        ValueError: if AutoProcessor cannot load one, or it lacks an image processor or a tokenizer.
+    """
+    from transformers import AutoProcessor
+
+    hub = {"trust_remote_code": trust_remote_code, **({"revision": revision} if revision else {})}
+    try:
+        processor = AutoProcessor.from_pretrained(name, **hub)
+    except (OSError, ValueError, TypeError) as err:
+        raise ValueError(
+            f"{name!r} ({model_type}) has no processor that AutoProcessor can load "
+            f"(processor_config.json / preprocessor_config.json and the tokenizer files): {err}"
+        ) from err
+    if getattr(processor, "image_processor", None) is None or getattr(processor, "tokenizer", None) is None:
+        raise ValueError(
+            f"{name!r} ({model_type}): AutoProcessor gave a {type(processor).__name__}, not a processor with "
+            "an image processor and a tokenizer; SC-VLA needs an image-text-to-text model's processor."
+        )
+    return processor
+
+
 def load_hf_parts(
     name: str,
     dtype: torch.dtype,
@@ -76,7 +108,7 @@ def load_hf_parts(
         ModelNotFoundError: if the model cannot be found.
         ValueError: if it is not an image-text-to-text model or has no processor with an image processor.
     """
-    from transformers import AutoConfig, AutoModelForImageTextToText, AutoProcessor
+    from transformers import AutoConfig, AutoModelForImageTextToText
 
     hub = {"trust_remote_code": trust_remote_code, **({"revision": revision} if revision else {})}
     try:
@@ -87,18 +119,7 @@ def load_hf_parts(
             f"(a Hub id in the local cache when offline, or a folder written by save_pretrained): {err}"
         ) from err
     model_type = getattr(model_config, "model_type", "?")
-    try:
-        processor = AutoProcessor.from_pretrained(name, **hub)
-    except (OSError, ValueError, TypeError) as err:
-        raise ValueError(
-            f"{name!r} ({model_type}) has no processor that AutoProcessor can load "
-            f"(processor_config.json / preprocessor_config.json and the tokenizer files): {err}"
-        ) from err
-    if getattr(processor, "image_processor", None) is None or getattr(processor, "tokenizer", None) is None:
-        raise ValueError(
-            f"{name!r} ({model_type}): AutoProcessor gave a {type(processor).__name__}, not a processor with "
-            "an image processor and a tokenizer; SC-VLA needs an image-text-to-text model's processor."
-        )
+    processor = load_hf_processor(name, trust_remote_code, revision, model_type)
     try:
         model = AutoModelForImageTextToText.from_pretrained(name, dtype=dtype, **hub)
     except ValueError as err:

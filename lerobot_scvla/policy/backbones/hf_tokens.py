@@ -13,6 +13,12 @@ import logging
 from collections.abc import Sequence
 from typing import Any
 
+CHAT_TEMPLATE_FORMAT = "chat_template"
+"""Prompt format: one user turn rendered by the chat template (the model's or ``hf_chat_template``)."""
+PROCESSOR_FORMAT = "processor"
+"""Prompt format without a chat template: image tokens, then the text; the processor does the rest."""
+PROMPT_FORMATS: tuple[str, ...] = (CHAT_TEMPLATE_FORMAT, PROCESSOR_FORMAT)
+
 PROMPT_SENTINEL = "<<<SCVLA_PROMPT_TEXT>>>"
 """Placeholder for the prompt text while a template is rendered (split on afterwards)."""
 
@@ -102,3 +108,46 @@ def end_of_turn_id(processor: Any, chat_template: str | None, use_chat_template:
     if tok.eos_token_id is None:
         raise ValueError("The tokenizer has no end token and the chat template no end-of-turn token.")
     return int(tok.eos_token_id)
+
+
+def choose_prompt_format(processor: Any, chat_template: str | None, name: str, model_type: str = "?") -> str:
+    """The chat template (``--policy.hf.chat_template``, else the model's), else the processor's own format.
+
+    Raises:
+        ValueError: if the processor has neither a chat template nor an image token.
+    """
+    image_token = processor_image_token(processor)
+    if chat_template:
+        fmt, why = CHAT_TEMPLATE_FORMAT, "the chat template of --policy.hf.chat_template"
+    elif has_chat_template(processor):
+        fmt, why = CHAT_TEMPLATE_FORMAT, "the model's chat template"
+    elif image_token is not None:
+        fmt = PROCESSOR_FORMAT
+        why = (
+            f"no chat template: {type(processor).__name__}'s own format, "
+            f"{image_token!r} once per image before the prompt text"
+        )
+    else:
+        raise ValueError(
+            f"{name!r} ({model_type}) has neither a chat template nor an image token in its "
+            f"processor ({type(processor).__name__}), so SC-VLA cannot place its images and prompt; "
+            "pass a chat template with --policy.hf.chat_template='<jinja template>' (docs/backbones.md)."
+        )
+    logging.info("HF backbone %r (%s): prompt format %r (%s).", name, model_type, fmt, why)
+    return fmt
+
+
+def make_hf_tokenizer(
+    processor: Any, chat_template: str | None, prompt_format: str, logit_width: int | None = None
+) -> HFTokenizer:
+    """The processor's tokenizer with the end token of ``prompt_format`` (the backbone and the pre-processor).
+
+    Args:
+        processor: the model's processor.
+        chat_template: a template overriding the processor's (``None``: its own).
+        prompt_format: :data:`CHAT_TEMPLATE_FORMAT` or :data:`PROCESSOR_FORMAT`.
+        logit_width: the model's logit width (``None``: the tokenizer's length).
+    """
+    eos_id = end_of_turn_id(processor, chat_template, prompt_format == CHAT_TEMPLATE_FORMAT)
+    width = logit_width if logit_width is not None else len(processor.tokenizer)
+    return HFTokenizer(processor.tokenizer, eos_id, width)
