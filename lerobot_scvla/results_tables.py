@@ -62,14 +62,18 @@ def render_table(results: ResultsFile) -> str:
 
 
 def render_file(path: Path) -> str:
-    """The table of one results file: an evaluation's rows, or a keyframe evaluation's (``kind``)."""
+    """The table of one results file: an evaluation's rows, a keyframe evaluation's or a CPL comparison's."""
     import json
 
+    from lerobot_scvla.cpl.compare import RESULTS_KIND as CPL_KIND
+    from lerobot_scvla.cpl.compare import render_comparison_table
     from lerobot_scvla.robot.keyframe_eval import RESULTS_KIND, render_results_table
 
     data = json.loads(Path(path).read_text())
     if data.get("kind") == RESULTS_KIND:
         return render_results_table(data)
+    if data.get("kind") == CPL_KIND:
+        return render_comparison_table(data)
     return render_table(ResultsFile.load(path))
 
 

@@ -13,6 +13,7 @@ from typing import Any
 
 from lerobot_scvla.categories import SEEN_CATEGORIES
 from lerobot_scvla.eval_runner import EnvFlags, run_lerobot_eval
+from lerobot_scvla.results_file import episodes_from_env_log
 from lerobot_scvla.rollout_log import env_episodes, read_records
 
 
@@ -97,7 +98,11 @@ def lerobot_eval_rollout(
 
 
 def lerobot_eval_fast(device: str = "cpu", timeout: float | None = None) -> EvalFn:
-    """The default evaluation: ``lerobot-eval`` of the fast system alone (one attempt per episode)."""
+    """The default evaluation: ``lerobot-eval`` of the fast system alone (one attempt per episode).
+
+    Its figures keep every episode's ``[category, scene index, success]`` (``episodes``), so rounds compare
+    paired, scene by scene (:mod:`lerobot_scvla.cpl.compare`).
+    """
 
     def evaluate(checkpoint: Path, env: EnvFlags, n: int, out: Path, first: int) -> dict[str, Any]:
         args = [f"--policy.path={checkpoint}", f"--policy.device={device}", "--policy.slow.max_corrections=0"]
@@ -108,6 +113,9 @@ def lerobot_eval_fast(device: str = "cpu", timeout: float | None = None) -> Eval
             "n_episodes": result.n_episodes,
             "per_category": {k: round(v, 4) for k, v in result.per_category.items()},
             "seconds": round(result.seconds, 1),
+            "episodes": [
+                [e.category, e.scene_index, int(e.success)] for e in episodes_from_env_log(result.env_log)
+            ],
         }
 
     return evaluate
