@@ -3,10 +3,10 @@
 ``scvla-cpl-compare --runs='[outputs/cpl/ema,outputs/cpl/finetune]'
 --results_file=docs/results/cpl_methods.json --plot=docs/images/cpl_rounds.png`` reads each run's
 ``rounds.json`` (written by ``scvla-cpl``). Every round's fast-system evaluation keeps its episodes
-(category, scene, success), so each run's last round faces its round 0 (the base) paired, scene by scene,
-with a bootstrap CI (:func:`lerobot_scvla.results_file.paired_difference`), on Test, Test B and the training
-scenes (forgetting). The runs must share their scenes, base checkpoint and budget, or the comparison is
-refused.
+(category, scene, success), so each run's last round (or ``--round``) faces its round 0 (the base) paired,
+scene by scene, with a bootstrap CI (:func:`lerobot_scvla.results_file.paired_difference`), on Test, Test B
+and the training scenes (forgetting). The runs must share their scenes, base checkpoint and budget, or the
+comparison is refused.
 """
 
 from __future__ import annotations
@@ -39,12 +39,15 @@ class CompareConfig:
         results_file: where to write the comparison (JSON).
         plot: where to write the plot (PNG); empty = none.
         title: the results file's title.
+        round: the round each run's figures face round 0 at; -1 = the last round every run has (runs of
+            different lengths compare at the same round; the table and plot still show every round).
     """
 
     runs: list[str] = field(default_factory=list)
     labels: list[str] = field(default_factory=list)
     results_file: str = ""
     plot: str = ""
+    round: int = -1
     title: str = "CPL: fast-system success per round, by continual-learning method"
 
     def __post_init__(self) -> None:
@@ -113,13 +116,26 @@ def load_run(folder: str | Path) -> dict[str, Any]:
     return json.loads(path.read_text())
 
 
-def compare_runs(folders: list[str], labels: list[str] | None = None, title: str = "") -> dict[str, Any]:
-    """The comparison of CPL runs: per run its rounds and its last round against round 0, paired.
+def compare_runs(
+    folders: list[str], labels: list[str] | None = None, title: str = "", at_round: int = -1
+) -> dict[str, Any]:
+    """The comparison of CPL runs: per run its rounds and round ``at_round`` against round 0, paired.
+
+    Args:
+        folders: the run folders.
+        labels: row labels (default: :func:`run_label`).
+        title: the results file's title.
+        at_round: the round compared with round 0; -1 = the last round every run has.
 
     Raises:
-        ValueError: if the runs differ in their scenes, base checkpoint or another shared flag.
+        ValueError: if the runs differ in their scenes, base checkpoint or another shared flag, or a run
+            lacks ``at_round``.
     """
     runs = [load_run(f) for f in folders]
+    common = min(len(run["rounds"]) for run in runs) - 1
+    at = common if at_round < 0 else at_round
+    if at > common or at < 1:
+        raise ValueError(f"--round={at_round}: every run has rounds 1 to {common}; pick one of those.")
     first = runs[0]["config"]
     for folder, run in zip(folders[1:], runs[1:], strict=True):
         for key in (*SHARED_FLAGS, _BASE):
@@ -131,7 +147,7 @@ def compare_runs(folders: list[str], labels: list[str] | None = None, title: str
     out_runs = []
     for i, run in enumerate(runs):
         rounds = run["rounds"]
-        base, last = rounds[0].get("eval") or {}, rounds[-1].get("eval") or {}
+        base, last = rounds[0].get("eval") or {}, rounds[at].get("eval") or {}
         out_runs.append({
             "label": labels[i] if labels else run_label(run["config"]),
             "folder": str(folders[i]),
@@ -141,7 +157,14 @@ def compare_runs(folders: list[str], labels: list[str] | None = None, title: str
             "seconds": round(sum(float(r.get("seconds", 0)) for r in rounds), 1),
         })  # fmt: skip
     shared = {k: first.get(k) for k in (*SHARED_FLAGS, _BASE)}
-    return {"kind": RESULTS_KIND, "title": title, "shared": shared, "runs": out_runs, **provenance()}
+    return {
+        "kind": RESULTS_KIND,
+        "title": title,
+        "round": at,
+        "shared": shared,
+        "runs": out_runs,
+        **provenance(),
+    }
 
 
 def _pct(value: Any) -> str:
@@ -156,7 +179,7 @@ def _ci(value: list[float] | None) -> str:
 
 
 def render_comparison_table(data: dict[str, Any]) -> str:
-    """Markdown: a row per run and round, then each run's last round against its base, paired."""
+    """Markdown: a row per run and round, then each run's compared round against its base, paired."""
     lines = [
         "| method | round | fine-tuned | samples gained / in buffer | rollout fast → fast + slow | "
         "expert calls / ep | Test fast | Test B fast | train fast |",
@@ -179,7 +202,7 @@ def render_comparison_table(data: dict[str, Any]) -> str:
             ]) + " |")  # fmt: skip
     lines += [
         "",
-        "| method | last round − base: Test | Test B | train (forgetting) | minutes |",
+        "| method | last round − base: Test | Test B | train (forgetting) | minutes, all rounds |",
         "|---|---|---|---|---|",
     ]
     for run in data["runs"]:
@@ -240,7 +263,7 @@ def main(argv: list[str] | None = None) -> int:
 
     cfg = parse_or_exit(CompareConfig, "scvla-cpl-compare", argv)
     try:
-        data = compare_runs(cfg.runs, cfg.labels or None, cfg.title)
+        data = compare_runs(cfg.runs, cfg.labels or None, cfg.title, cfg.round)
     except (FileNotFoundError, ValueError) as exc:
         print(f"scvla-cpl-compare: {exc}")
         return 2
