@@ -110,6 +110,7 @@ class CPLConfig:
             checkpoint's.
         rollout_policy_args: more ``--policy.*`` flags for the fast + slow rollouts.
         results_file: also write the rounds' results to this JSON file (e.g. ``docs/results/cpl_demo.json``).
+        plot: also draw fast success per round (Test, Test B, training scenes) into this PNG.
         overwrite: discard an unfinished run in ``output_dir`` made with other flags (else an error).
         timeout_s: seconds before one ``lerobot-eval`` / ``lerobot-train`` subprocess is killed (0 = none).
     """
@@ -139,6 +140,7 @@ class CPLConfig:
     correct_with: str = ""
     rollout_policy_args: list[str] = field(default_factory=list)
     results_file: str = ""
+    plot: str = ""
     overwrite: bool = False
     timeout_s: float = 0.0
 
@@ -197,9 +199,9 @@ class CPLConfig:
     def run_params(self) -> dict[str, Any]:
         """The flags a resumed run must share with the run it resumes.
 
-        All but the round count, the timeout, the results file and ``overwrite``.
+        All but the round count, the timeout, the results file, the plot and ``overwrite``.
         """
         data = asdict(self)
-        for key in ("rounds", "results_file", "overwrite", "timeout_s"):
+        for key in ("rounds", "results_file", "plot", "overwrite", "timeout_s"):
             data.pop(key)
         return data

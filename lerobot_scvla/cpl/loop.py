@@ -322,6 +322,10 @@ def run_cpl(
     write_results(out / "rounds.json", results)
     if cfg.results_file:
         write_results(Path(cfg.results_file), results)
+    if cfg.plot:
+        from lerobot_scvla.cpl.compare import compare_runs, plot_comparison
+
+        echo(f"CPL: plot in {plot_comparison(compare_runs([str(out)]), cfg.plot)}")
     echo(results["table"])
     return results
 

@@ -38,13 +38,16 @@ def _buffer(out: Path) -> list[tuple]:
 def test_scvla_cpl_runs_lerobot_eval_rollouts(cpl_base, tmp_path, render_device):
     out = tmp_path / "cli"
     cmd = [venv_command("scvla-cpl"), *_flags(cpl_base, out), "--rounds=1", "--scenes.per_category=1",
-           "--max_corrections=1", "--expert=depth", "--correct_with=candidate"]  # fmt: skip
+           "--max_corrections=1", "--expert=depth", "--correct_with=candidate",
+           f"--plot={tmp_path / 'rounds.png'}"]  # fmt: skip
     proc = subprocess.run(cmd, capture_output=True, text=True, env=offline_env(), cwd=REPO, timeout=900)
     assert proc.returncode == 0, (proc.stdout + proc.stderr)[-4000:]
     results = json.loads((out / "rounds.json").read_text())
     assert [r["round"] for r in results["rounds"]] == [0, 1]
     r1 = results["rounds"][1]
     assert r1["rollout"]["episodes"] == 1 and r1["eval"]["test"]["n_episodes"] == 1
+    assert len(r1["eval"]["test"]["episodes"]) == 1  # kept for paired comparisons of rounds
+    assert (tmp_path / "rounds.png").stat().st_size > 1000
     assert "expert_calls_per_episode" in r1["rollout"] and "carried" in results["table"]
     env_log = out / "rounds" / "round_001" / "rollout_env.jsonl"
     assert env_log.is_file() and (out / "rounds" / "round_001" / "rollout_policy.jsonl").is_file()

@@ -230,8 +230,8 @@ def test_config_checks_and_resume_params():
     assert cfg.effective_replay_fraction == 0.5 and not cfg.use_ema
     with pytest.raises(ValueError, match="replay_dataset"):
         CPLConfig(method="replay", output_dir="x", policy=CPLPolicyConfig(path="y")).validate_paths()
-    a, b = CPLConfig(rounds=2).run_params(), CPLConfig(rounds=6, overwrite=True).run_params()
-    assert a == b and "rounds" not in a
+    a, b = CPLConfig(rounds=2).run_params(), CPLConfig(rounds=6, overwrite=True, plot="p.png").run_params()
+    assert a == b and "rounds" not in a and "plot" not in a
 
 
 def test_per_update_ema_blends_what_the_fine_tune_changed(tmp_path):
