@@ -1,0 +1,11 @@
+"""Closed-loop keyframe tasks (SAPIEN analogs of RLBench tasks) with a floating two-finger gripper.
+
+* :mod:`~lerobot_scvla.sim.keyframe_tasks.gripper`: the floating parallel-jaw gripper.
+* :mod:`~lerobot_scvla.sim.keyframe_tasks.close_box`, :mod:`~lerobot_scvla.sim.keyframe_tasks.take_usb_out`:
+  the tasks (seeded builders, success conditions, ground-truth geometry); ``tasks`` names them.
+* :mod:`~lerobot_scvla.sim.keyframe_tasks.demonstrator`: the scripted keyframes of each task.
+* :mod:`~lerobot_scvla.sim.keyframe_tasks.executor`: runs keyframes and records the dense trajectory.
+* :mod:`~lerobot_scvla.sim.keyframe_tasks.rule_check`: feeds that trajectory to the library's keyframe rule.
+
+Everything is physics-only (no visuals), so it runs without a render device.
+"""
