@@ -202,7 +202,8 @@ def render_comparison_table(data: dict[str, Any]) -> str:
             ]) + " |")  # fmt: skip
     lines += [
         "",
-        "| method | last round − base: Test | Test B | train (forgetting) | minutes, all rounds |",
+        f"| method | round {data.get('round')} − base: Test | Test B | train (forgetting) "
+        "| minutes, all rounds |",
         "|---|---|---|---|---|",
     ]
     for run in data["runs"]:

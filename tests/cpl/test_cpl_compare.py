@@ -54,6 +54,7 @@ def test_compare_pairs_the_last_round_with_the_base(tmp_path):
     assert ema["rounds"][1]["rollout_fast_slow"] == 0.6
     table = render_comparison_table(data)
     assert "| ema (α=0.999, per step) | 0 | base |" in table and "+40.0% [" in table and "(n=10)" in table
+    assert data["round"] == 1 and "round 1 − base" in table
     png = plot_comparison(data, tmp_path / "plot.png")
     assert png.stat().st_size > 1000
 
@@ -67,5 +68,7 @@ def test_runs_on_other_scenes_or_unfinished_are_refused(tmp_path, capsys):
     _write_run(tmp_path / "b", "finetune", last=[1] * 10, scenes_task="Laptop")
     with pytest.raises(ValueError, match="differs .* in 'scenes'.*same scenes"):
         compare_runs([str(tmp_path / "a"), str(tmp_path / "b")])
+    with pytest.raises(ValueError, match="--round=2: every run has rounds 1 to 1"):
+        compare_runs([str(tmp_path / "a")], at_round=2)
     assert main([f"--runs=[{tmp_path / 'a'},{tmp_path / 'missing'}]"]) == 2
     assert "rounds.json does not exist" in capsys.readouterr().out
