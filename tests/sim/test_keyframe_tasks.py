@@ -10,13 +10,22 @@ import numpy as np
 import pytest
 import sapien
 
-from lerobot_scvla.sim.keyframe_tasks import close_box, take_usb_out
+from lerobot_scvla.sim.keyframe_tasks import (
+    close_box,
+    close_fridge,
+    take_usb_out,
+    toilet_seat_down,
+    unplug_charger,
+)
 from lerobot_scvla.sim.keyframe_tasks.demonstrator import (
     close_box_keyframes,
+    close_fridge_keyframes,
     demonstrate,
     home_pose,
     take_usb_out_keyframes,
+    toilet_seat_down_keyframes,
     tool_rotation,
+    unplug_charger_keyframes,
 )
 from lerobot_scvla.sim.keyframe_tasks.executor import TIMESTEP, KeyframeExecutor
 from lerobot_scvla.sim.keyframe_tasks.gripper import (
@@ -34,6 +43,14 @@ QUICK_SEEDS = 3
 REST_SECONDS = 2.0
 DRIFT = 1e-3  # m or rad
 BUMP = 0.004  # how far a bump aims past first contact (m)
+WRONG = {  # a deliberately wrong demonstration of each newer task, and a check on the joint it leaves
+    "close_fridge": (lambda t: close_fridge_keyframes(t.geometry, push_keyframes=0), lambda q: q > 0.9),
+    "toilet_seat_down": (
+        lambda t: toilet_seat_down_keyframes(t.geometry, push_keyframes=0),
+        lambda q: q > 1.3,
+    ),
+    "unplug_charger": (lambda t: unplug_charger_keyframes(t.geometry, grasp_offset=0.04), lambda q: q < 0.01),
+}
 
 
 @pytest.fixture(scope="module")
@@ -135,6 +152,56 @@ def test_untouched_lid_and_stick_stay_put(rig, seed):
 
 
 @pytest.mark.parametrize("seed", range(QUICK_SEEDS))
+def test_untouched_door_seat_and_charger_stay_put(rig, seed):
+    scene, gripper = rig
+    gripper.reset(home_pose())
+    for module in (close_fridge, toilet_seat_down, unplug_charger):
+        task = module.build(scene, seed)
+        start = task.joint_value
+        try:
+            if module is unplug_charger:
+                assert start == 0.0
+            else:
+                assert module.START_RANGE[0] <= start <= module.START_RANGE[1]
+            _rest(rig)
+            assert abs(task.joint_value - start) < DRIFT and not task.success()
+        finally:
+            task.remove()
+
+
+@pytest.mark.parametrize("seed", range(QUICK_SEEDS))
+def test_tipped_toilet_seat_falls_shut(rig, seed):
+    """Well up (1.25 rad) the seat's weight loses to the hinge friction; well tipped (0.65 rad) it wins."""
+    scene, _ = rig
+    for angle, falls in ((1.25, False), (0.65, True)):
+        task = toilet_seat_down.build(scene, seed)
+        try:
+            task.articulation.set_qpos(np.array([angle], dtype=np.float32))
+            _rest(rig)
+            assert task.success() if falls else abs(task.joint_value - angle) < DRIFT
+        finally:
+            task.remove()
+
+
+def test_grasp_holds_the_charger_while_pulling(rig):
+    scene, gripper = rig
+    task = unplug_charger.build(scene, 7)
+    try:
+        frames = unplug_charger_keyframes(task.geometry)
+        KeyframeExecutor(gripper, task).run(frames[:3])  # approach, pre-grasp, grasp (closes)
+        charger = task.moving_link
+        assert gripper.is_grasping(charger)
+        for travel in (0.02, 0.05):
+            pose = sapien.Pose(frames[2].position + travel * task.geometry.axis, frames[2].pose.q)
+            assert gripper.move_to(pose, speed=0.05).arrived
+            gripper.step(25)
+            assert gripper.is_grasping(charger)
+            assert task.joint_value == pytest.approx(travel, abs=0.005)
+    finally:
+        task.remove()
+
+
+@pytest.mark.parametrize("seed", range(QUICK_SEEDS))
 def test_bumped_stick_stays_in(rig, seed):
     """A tap from above, a shove on its side and a push inwards (4 mm past contact) leave it in its port."""
     scene, gripper = rig
@@ -202,6 +269,14 @@ def test_wrong_demonstrations_fail(rig, seed):
     assert not missed.success and missed.joint_value < 0.01
     no_push = _run(rig, "close_box", seed, lambda t: close_box_keyframes(t.geometry, push_keyframes=0))
     assert not no_push.success and no_push.joint_value > 1.0
+
+
+@pytest.mark.parametrize("name", sorted(WRONG))
+@pytest.mark.parametrize("seed", range(QUICK_SEEDS))
+def test_wrong_demonstrations_of_fridge_toilet_and_charger_fail(rig, name, seed):
+    keyframes, left = WRONG[name]
+    episode = _run(rig, name, seed, keyframes)
+    assert not episode.success and left(episode.joint_value)
 
 
 @pytest.mark.slow

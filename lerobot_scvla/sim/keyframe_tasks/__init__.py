@@ -1,8 +1,9 @@
 """Closed-loop keyframe tasks (SAPIEN analogs of RLBench tasks) with a floating two-finger gripper.
 
 * :mod:`~lerobot_scvla.sim.keyframe_tasks.gripper`: the floating parallel-jaw gripper.
-* :mod:`~lerobot_scvla.sim.keyframe_tasks.close_box`, :mod:`~lerobot_scvla.sim.keyframe_tasks.take_usb_out`:
-  the tasks (seeded builders, success conditions, ground-truth geometry); ``tasks`` names them.
+* :mod:`~.close_box`, :mod:`~.take_usb_out`, :mod:`~.close_fridge`, :mod:`~.toilet_seat_down`,
+  :mod:`~.unplug_charger`: the tasks (seeded builders, success conditions, ground-truth geometry); ``tasks``
+  names them.
 * :mod:`~lerobot_scvla.sim.keyframe_tasks.demonstrator`: the scripted keyframes of each task.
 * :mod:`~lerobot_scvla.sim.keyframe_tasks.executor`: runs keyframes and records the dense trajectory.
 * :mod:`~lerobot_scvla.sim.keyframe_tasks.rule_check`: feeds that trajectory to the library's keyframe rule.

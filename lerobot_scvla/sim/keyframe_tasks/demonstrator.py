@@ -5,16 +5,26 @@ gripper to the keyframe's state. So a grasp is one keyframe (arrive open, then c
 
 * ``take_usb_out``: approach high above the stick, clear of the computer; pre-grasp above the stick (open);
   grasp at the stick's body (close); pull along the port's axis (then release); retreat upwards.
+* ``unplug_charger``: approach in front of the charger along the socket's axis, the tool pointing at the
+  wall; pre-grasp just in front of its body (open); grasp its top and bottom near the wall (close); pull
+  along the axis (then release); retreat along the axis.
 * ``close_box``: approach behind the open lid (backed off along the push direction); pre-push behind its top
   face; push through the closing arc in :data:`PUSH_KEYFRAMES` keyframes (the tool's z axis along the
   arc's tangent, the fingers closed as a pusher); retreat along the tool's z axis.
+* ``toilet_seat_down``: as ``close_box``, on the seat's top face nearer its free edge
+  (:data:`SEAT_PUSH_RADIUS`, so the palm clears the tank), in :data:`SEAT_PUSH_KEYFRAMES` pushes; past its
+  tipping point the seat runs ahead of the pusher by itself.
+* ``close_fridge``: approach above the cabinet's top, over the pre-push; go down to the pre-push beside the
+  door's outer face; push through the closing arc in :data:`PUSH_KEYFRAMES` keyframes; retreat along the
+  tool's z axis, away from the shut door.
 
-Every tool frame keeps its x axis horizontal (the hinge axis, the port axis), away from the singularity of
-the gripper's Euler chain.
+Every tool frame keeps its x axis horizontal (the hinge axis, the door's width, the port axis, the wall),
+away from the singularity of the gripper's Euler chain.
 """
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -24,8 +34,11 @@ from scipy.spatial.transform import Rotation
 
 from lerobot_scvla.sim.keyframe_tasks.base import KeyframeTask
 from lerobot_scvla.sim.keyframe_tasks.close_box import BoxGeometry, CloseBoxTask
+from lerobot_scvla.sim.keyframe_tasks.close_fridge import CloseFridgeTask, DoorGeometry
 from lerobot_scvla.sim.keyframe_tasks.gripper import PAD_DEPTH
 from lerobot_scvla.sim.keyframe_tasks.take_usb_out import PortGeometry, TakeUsbOutTask
+from lerobot_scvla.sim.keyframe_tasks.toilet_seat_down import SeatGeometry, ToiletSeatDownTask
+from lerobot_scvla.sim.keyframe_tasks.unplug_charger import SocketGeometry, UnplugChargerTask
 from lerobot_scvla.sim.rotations import quat_from_matrix
 
 PUSH_KEYFRAMES = 4
@@ -40,9 +53,28 @@ PUSH_DEPTH = 0.003
 PRE_PUSH = 0.05
 """The pre-push pose's distance behind the lid's top face (m)."""
 
+SEAT_PUSH_KEYFRAMES = 3
+"""Keyframes along the toilet seat's arc."""
+
+SEAT_PUSH_RADIUS = 0.8
+"""Where the seat is pushed, as a fraction of its length from the hinge."""
+
+DOOR_CLEARANCE = 0.1
+"""The fridge approach's height above the cabinet's top (m)."""
+
 PULL = 0.062
 """How far the demonstrator pulls the stick along the port's axis (m): past the success threshold, short of
 the joint limit."""
+
+CHARGER_PULL = 0.06
+"""How far the demonstrator pulls the charger along the socket's axis (m)."""
+
+TIP_GAP = 0.006
+"""How far in front of the socket plate the fingertips close on the charger (m)."""
+
+PRE_GRASP = 0.04
+"""The charger pre-grasp's distance in front of the grasp, along the socket's axis (m): the fingertips are
+then in front of the body."""
 
 CLEARANCE = 0.08
 """Height of the pre-grasp and retreat poses above the grasp and the pull (m)."""
@@ -132,24 +164,47 @@ def take_usb_out_keyframes(geometry: PortGeometry, grasp_offset: float = 0.0) ->
     ]
 
 
-def close_box_keyframes(geometry: BoxGeometry, push_keyframes: int = PUSH_KEYFRAMES) -> list[Keyframe7]:
-    """The ``close_box`` keyframes (the gripper closed throughout).
+def unplug_charger_keyframes(geometry: SocketGeometry, grasp_offset: float = 0.0) -> list[Keyframe7]:
+    """The ``unplug_charger`` keyframes.
 
     Args:
-        geometry: the box's ground truth.
-        push_keyframes: keyframes along the closing arc; 0 leaves the push out (a wrong demonstration).
+        geometry: the socket's ground truth.
+        grasp_offset: shifts the grasp (and what follows) along the socket's axis, away from the wall (m): a
+            deliberately wrong demonstration when the fingertips end up in front of the body.
     """
-    radius = PUSH_RADIUS * geometry.lid_length
-    start = geometry.start_angle
+    out = geometry.axis
+    rot = tool_rotation(-out, geometry.width_axis)
+    grasp = geometry.body_point(PAD_DEPTH + TIP_GAP + grasp_offset)
+    pre = grasp + PRE_GRASP * out
+    pull = grasp + CHARGER_PULL * out
+    return [
+        Keyframe7(pre + CLEARANCE * out, rot, True, "approach", FREE_SPEED),
+        Keyframe7(pre, rot, True, "pre_grasp"),
+        Keyframe7(grasp, rot, False, "grasp"),
+        Keyframe7(pull, rot, True, "pull_release"),
+        Keyframe7(pull + CLEARANCE * out, rot, True, "retreat"),
+    ]
 
-    def at(angle: float, back: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        z = geometry.push_direction(angle)
-        tip = geometry.top_point(angle, radius) - back * z
-        return tip - PAD_DEPTH * z, tool_rotation(z, geometry.hinge_axis)
 
+_ToolAt = Callable[[float, float], tuple[NDArray[np.float64], NDArray[np.float64]]]
+
+
+def _arc_push(
+    at: _ToolAt, start: float, push_keyframes: int, approach: NDArray[np.float64] | None = None
+) -> list[Keyframe7]:
+    """Approach, pre-push, pushes through a hinged panel's closing arc, retreat (the gripper stays closed).
+
+    Args:
+        at: ``at(angle, back)``: the tool position and rotation whose fingertips touch the panel at ``angle``
+            from ``back`` behind its face (negative: past it), the tool's z axis the push direction.
+        start: the panel's starting angle (rad); the pushes end at 0.
+        push_keyframes: keyframes along the arc; 0 leaves the push out (a wrong demonstration).
+        approach: the approach position; by default :data:`CLEARANCE` behind the pre-push along the tool's z.
+    """
     pre, pre_rot = at(start, PRE_PUSH)
+    first = pre - CLEARANCE * pre_rot[:, 2] if approach is None else approach
     frames = [
-        Keyframe7(pre - CLEARANCE * pre_rot[:, 2], pre_rot, False, "approach", FREE_SPEED),
+        Keyframe7(first, pre_rot, False, "approach", FREE_SPEED),
         Keyframe7(pre, pre_rot, False, "pre_push"),
     ]
     for k in range(1, push_keyframes + 1):
@@ -161,6 +216,56 @@ def close_box_keyframes(geometry: BoxGeometry, push_keyframes: int = PUSH_KEYFRA
     return frames
 
 
+def close_box_keyframes(
+    geometry: BoxGeometry, push_keyframes: int = PUSH_KEYFRAMES, radius: float = PUSH_RADIUS
+) -> list[Keyframe7]:
+    """The ``close_box`` keyframes (the gripper closed throughout).
+
+    Args:
+        geometry: the box's ground truth.
+        push_keyframes: keyframes along the closing arc; 0 leaves the push out (a wrong demonstration).
+        radius: where the lid is pushed, as a fraction of its length from the hinge.
+    """
+
+    def at(angle: float, back: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        z = geometry.push_direction(angle)
+        tip = geometry.top_point(angle, radius * geometry.lid_length) - back * z
+        return tip - PAD_DEPTH * z, tool_rotation(z, geometry.hinge_axis)
+
+    return _arc_push(at, geometry.start_angle, push_keyframes)
+
+
+def toilet_seat_down_keyframes(
+    geometry: SeatGeometry, push_keyframes: int = SEAT_PUSH_KEYFRAMES
+) -> list[Keyframe7]:
+    """The ``toilet_seat_down`` keyframes: :func:`close_box_keyframes` at :data:`SEAT_PUSH_RADIUS`.
+
+    Args:
+        geometry: the seat's ground truth.
+        push_keyframes: keyframes along the seat's arc; 0 leaves the push out (a wrong demonstration).
+    """
+    return close_box_keyframes(geometry, push_keyframes, SEAT_PUSH_RADIUS)
+
+
+def close_fridge_keyframes(geometry: DoorGeometry, push_keyframes: int = PUSH_KEYFRAMES) -> list[Keyframe7]:
+    """The ``close_fridge`` keyframes (the gripper closed throughout).
+
+    Args:
+        geometry: the door's ground truth.
+        push_keyframes: keyframes along the closing arc; 0 leaves the push out (a wrong demonstration).
+    """
+    radius = PUSH_RADIUS * geometry.door_width
+
+    def at(angle: float, back: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        z = geometry.push_direction(angle)
+        tip = geometry.face_point(angle, radius) - back * z
+        return tip - PAD_DEPTH * z, tool_rotation(z, geometry.door_rotation(angle)[:, 0])
+
+    above = at(geometry.start_angle, PRE_PUSH)[0].copy()
+    above[2] = geometry.top_height + DOOR_CLEARANCE
+    return _arc_push(at, geometry.start_angle, push_keyframes, approach=above)
+
+
 def demonstrate(task: KeyframeTask) -> list[Keyframe7]:
     """The scripted keyframes of a built task.
 
@@ -169,26 +274,41 @@ def demonstrate(task: KeyframeTask) -> list[Keyframe7]:
     """
     if isinstance(task, TakeUsbOutTask):
         return take_usb_out_keyframes(task.geometry)
+    if isinstance(task, UnplugChargerTask):
+        return unplug_charger_keyframes(task.geometry)
+    if isinstance(task, ToiletSeatDownTask):
+        return toilet_seat_down_keyframes(task.geometry)
     if isinstance(task, CloseBoxTask):
         return close_box_keyframes(task.geometry)
+    if isinstance(task, CloseFridgeTask):
+        return close_fridge_keyframes(task.geometry)
     raise TypeError(f"No demonstrator for {type(task).__name__}.")
 
 
 __all__ = [
+    "CHARGER_PULL",
     "CLEARANCE",
     "CONTACT_SPEED",
+    "DOOR_CLEARANCE",
     "FREE_SPEED",
     "HOME",
+    "PRE_GRASP",
     "PRE_PUSH",
     "PULL",
     "PUSH_DEPTH",
     "PUSH_KEYFRAMES",
     "PUSH_RADIUS",
     "SAFE_HEIGHT",
+    "SEAT_PUSH_KEYFRAMES",
+    "SEAT_PUSH_RADIUS",
+    "TIP_GAP",
     "Keyframe7",
     "close_box_keyframes",
+    "close_fridge_keyframes",
     "demonstrate",
     "home_pose",
     "take_usb_out_keyframes",
+    "toilet_seat_down_keyframes",
     "tool_rotation",
+    "unplug_charger_keyframes",
 ]
