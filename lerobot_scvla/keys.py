@@ -55,6 +55,19 @@ OBS_STATE_PLACEHOLDER = "observation.state"
 OBS_DEPTH_AFTER_LEROBOT = "observation.depth"
 """Where ``lerobot-eval`` puts the raw depth; SC-VLA's env processor step moves it onto :data:`DEPTH`."""
 
+
+OBS_STATE = "observation.state"
+"""``sapien_keyframes``: the measured tool pose (in the action's frame) and the finger opening (0 shut .. 1
+open), 10 floats (the articulated env's state is :data:`OBS_STATE_PLACEHOLDER`, the same key, all zeros)."""
+OBS_KEYFRAME_TASK = "observation.keyframe.task"
+"""``sapien_keyframes``: the task's index in ``lerobot_scvla.sim.keyframe_tasks.tasks.TASK_NAMES``."""
+OBS_KEYFRAME_SEED = "observation.keyframe.seed"
+"""``sapien_keyframes``: the seed the task's scene was built from."""
+OBS_KEYFRAME_INDEX = "observation.keyframe.index"
+"""``sapien_keyframes``: keyframes executed so far in this episode."""
+OBS_KEYFRAME_MAX = "observation.keyframe.max"
+"""``sapien_keyframes``: the episode's keyframe budget."""
+
 # ------------------------------------------------------------------------- raw gym observation keys
 PIXELS = "pixels"
 PIXELS_FRONT = "front"
@@ -70,6 +83,10 @@ RAW_SCENE_CATEGORY = "scene.category"
 RAW_ORACLE_SUCCESS = "oracle.success"
 RAW_ORACLE_CAUSE = "oracle.cause"
 RAW_STATE_PLACEHOLDER = "agent_pos"
+RAW_KEYFRAME_TASK = "keyframe.task"
+RAW_KEYFRAME_SEED = "keyframe.seed"
+RAW_KEYFRAME_INDEX = "keyframe.index"
+RAW_KEYFRAME_MAX = "keyframe.max"
 
 # ------------------------------------------------------------------------------------------ info keys
 INFO_SUCCESS = "is_success"

@@ -8,5 +8,10 @@
 * :mod:`~lerobot_scvla.sim.keyframe_tasks.executor`: runs keyframes and records the dense trajectory.
 * :mod:`~lerobot_scvla.sim.keyframe_tasks.rule_check`: feeds that trajectory to the library's keyframe rule.
 
-Everything is physics-only (no visuals), so it runs without a render device.
+* :mod:`~lerobot_scvla.sim.keyframe_tasks.codec`: the 7-DoF keyframe action in the camera or world frame.
+* :mod:`~lerobot_scvla.sim.keyframe_tasks.keyframe_world`: one scene with the gripper, a task, and (for the
+  ``sapien_keyframes`` env) the floor and camera; :mod:`~.visuals` gives the collision boxes visuals.
+
+The tasks, demonstrators and executor are physics-only, so they run without a render device; only
+``keyframe_world`` with rendering on needs one.
 """
