@@ -150,7 +150,7 @@ def _drain(progress: Any, bar: Any) -> None:
 
 
 # ------------------------------------------------------------------------------------------------ merge
-def _aggregate(repo_id: str, sources: list[Path], out: Path) -> Path:
+def aggregate_into(repo_id: str, sources: list[Path], out: Path) -> Path:
     """LeRobot's ``aggregate_datasets`` of ``sources`` (in order) into ``out``, via ``out.tmp`` + rename."""
     import datasets
     from lerobot.datasets.aggregate import aggregate_datasets
@@ -212,12 +212,12 @@ def merge_shards(cfg: BuildDatasetConfig, manifest: Manifest, root: Path) -> Pat
         if cfg.num_workers > 1 and len(jobs) > 1:
             ctx = mp.get_context("spawn")
             with ProcessPoolExecutor(min(cfg.num_workers, len(jobs)), mp_context=ctx) as ex:
-                for fut in [ex.submit(_aggregate, *job) for job in jobs]:
+                for fut in [ex.submit(aggregate_into, *job) for job in jobs]:
                     fut.result()
         else:
             for job in jobs:
-                _aggregate(*job)
-    merged = _aggregate(cfg.repo_id, sources, manifest.work_dir / "merged")
+                aggregate_into(*job)
+    merged = aggregate_into(cfg.repo_id, sources, manifest.work_dir / "merged")
     info = build_record(cfg, manifest)
     write_json_atomic(merged / BUILD_INFO, info)
     write_dataset_card(merged, cfg.repo_id, info, tags=cfg.tags)

@@ -44,6 +44,8 @@ def render_table(results: ResultsFile) -> str:
     """A results file as a Markdown table: a row per run, with its paired difference to the reference."""
     reference = results.run(results.reference) if results.reference else None
     vs = f"vs {reference.name} (paired, 95 % CI)" if reference is not None else "vs reference"
+    if results.scenes.get("columns") == "per_category":
+        return _per_category_table(results, reference, vs)
     lines = [
         f"| row | settings | success | attempts / episode | expert calls / episode | {vs} |",
         "|---|---|---|---|---|---|",
@@ -52,6 +54,26 @@ def render_table(results: ResultsFile) -> str:
         calls = "—" if run.expert_calls_per_episode is None else f"{run.expert_calls_per_episode:.2f}"
         cells = [run.name, _settings(run), f"{run.success:.1%}", f"{run.attempts_per_episode:.2f}", calls]
         lines.append("| " + " | ".join([*cells, _versus(run, reference)]) + " |")
+    scenes = results.scenes
+    lines.append("")
+    lines.append(
+        f"{scenes.get('episodes', '?')} episodes per row: {scenes.get('description', '')} "
+        f"(commit `{results.commit[:12]}`, `{' '.join(results.command)}`, {results.created[:10]})."
+    )
+    return "\n".join(lines) + "\n"
+
+
+def _per_category_table(results: ResultsFile, reference: RunResult | None, vs: str) -> str:
+    """A row per run with its success per category (task) as columns (files whose scenes ask for it)."""
+    categories = list(dict.fromkeys(c for run in results.runs for c in run.per_category))
+    lines = [
+        f"| row | settings | success | {' | '.join(categories)} | {vs} |",
+        "|---|---|---|" + "---|" * len(categories) + "---|",
+    ]
+    for run in results.runs:
+        per = [f"{run.per_category[c]:.0%}" if c in run.per_category else "—" for c in categories]
+        cells = [run.name, _settings(run), f"{run.success:.1%}", *per, _versus(run, reference)]
+        lines.append("| " + " | ".join(cells) + " |")
     scenes = results.scenes
     lines.append("")
     lines.append(

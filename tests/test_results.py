@@ -68,6 +68,17 @@ def test_table_rows_settings_and_reference():
     assert "vs Experts x4 (paired, 95 % CI)" in table and "4 episodes per row: 4 Box scenes" in table
 
 
+def test_per_category_columns_when_the_scenes_ask_for_them():
+    a, b = _run("a", [True, True, False, True]), _run("b", [False, True, False, False])
+    a.per_category, b.per_category = {"close_box": 1.0, "take_usb_out": 0.5}, {"close_box": 0.0}
+    results = _file([a, b], reference="b")
+    results.scenes["columns"] = "per_category"
+    table = render_table(results)
+    assert "| row | settings | success | close_box | take_usb_out | vs b (paired, 95 % CI) |" in table
+    assert "| a | scvla, attempts=1 | 75.0% | 100% | 50% | +50.0% [" in table
+    assert "| b | scvla, attempts=1 | 25.0% | 0% | — | — |" in table
+
+
 def test_documents_regenerate_and_check(tmp_path, capsys):
     (tmp_path / "docs" / "results").mkdir(parents=True)
     _file([_run("a", [True, False])]).save(tmp_path / "docs" / "results" / "x.json")

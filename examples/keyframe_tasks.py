@@ -1,0 +1,147 @@
+r"""The keyframe-task chain: scripted demonstrations -> LeRobotDataset -> lerobot-train -> lerobot-eval.
+
+SAPIEN analogs of the paper's five RLBench tasks (Appendix F; docs/keyframe_tasks.md), not RLBench:
+
+1. ``scvla-build-keyframe-demos``' builder: the scripted demonstrator's keyframes on ``--demos`` training
+   scenes per task (the env's train split), one frame per keyframe;
+2. ``lerobot-train``, the same step budget and batch size for each: SC-VLA (tiny backbone from scratch, fast
+   prompt only: the front image and the task; the 7-DoF answer) and LeRobot's ACT (ResNet-18 from scratch,
+   the front image and the state, ``chunk_size=1``);
+3. ``lerobot-eval --env.type=sapien_keyframes --env.split=test`` on ``--trials`` test scenes per task for
+   both, and the privileged ``scvla_demonstrator`` oracle on the same scenes (the ceiling);
+4. a results file (``docs/results/keyframe_tasks.json``): per row, success overall and per task, and each
+   episode's outcome, so rows compare pair by pair.
+
+Example (what docs/keyframe_tasks.md reports)::
+
+    python examples/keyframe_tasks.py --demos=50 --trials=10 --steps=600 \
+        --results_file=docs/results/keyframe_tasks.json
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+from dataset_builders.keyframe_demos.build import build_keyframe_demos
+from dataset_builders.keyframe_demos.config import BuildKeyframeDemosConfig
+from lerobot_scvla.eval_runner import lerobot_eval_executable
+from lerobot_scvla.policy.train import lerobot_train_executable
+from lerobot_scvla.results_file import EpisodeOutcome, ResultsFile, RunResult, provenance
+from lerobot_scvla.sim.keyframe_tasks.tasks import TASK_NAMES
+
+REPO_ID = "local/scvla_keyframe_demos"
+ACT_ARGS = ["--policy.type=act", "--policy.chunk_size=1", "--policy.n_action_steps=1",
+            "--policy.use_vae=false", "--policy.pretrained_backbone_weights=null"]  # fmt: skip
+
+
+def _run(cmd: list[str], log: Path) -> float:
+    start = time.time()
+    with open(log, "w") as f:
+        proc = subprocess.run(cmd, stdout=f, stderr=subprocess.STDOUT)
+    if proc.returncode != 0:
+        raise RuntimeError(f"{Path(cmd[0]).name} failed (exit {proc.returncode}); see {log}.")
+    return time.time() - start
+
+
+def train(
+    name: str, args: list[str], data: Path, out: Path, steps: int, batch_size: int
+) -> tuple[Path, float]:
+    """``lerobot-train`` of one row on the demonstrations; returns its checkpoint and wall time."""
+    cmd = [
+        lerobot_train_executable(), *args, f"--dataset.repo_id={REPO_ID}", f"--dataset.root={data}",
+        f"--output_dir={out / name}", f"--steps={steps}", f"--batch_size={batch_size}", "--policy.device=cpu",
+        "--policy.push_to_hub=false", "--wandb.enable=false", "--num_workers=0",
+        f"--log_freq={max(1, steps // 10)}", f"--save_freq={steps}",
+    ]  # fmt: skip
+    seconds = _run(cmd, out / f"{name}_train.log")
+    print(f"trained {name}: {steps} steps in {seconds:.0f} s")
+    return out / name / "checkpoints" / "last" / "pretrained_model", seconds
+
+
+def evaluate(name: str, policy: list[str], out: Path, trials: int, image_size: int, seed: int) -> RunResult:
+    """``lerobot-eval`` of one row on every task's test scenes; its outcomes per task and episode."""
+    eval_dir = out / f"eval_{name}"
+    cmd = [
+        lerobot_eval_executable(), *policy, "--policy.device=cpu", "--env.type=sapien_keyframes",
+        "--env.task=all", "--env.split=test", f"--env.image_size={image_size}", f"--eval.n_episodes={trials}",
+        "--eval.batch_size=2", "--eval.use_async_envs=false", f"--seed={seed}", f"--output_dir={eval_dir}",
+    ]  # fmt: skip
+    seconds = _run(cmd, out / f"eval_{name}.log")
+    info = json.loads((eval_dir / "eval_info.json").read_text())
+    episodes = [
+        EpisodeOutcome(row["task_group"], seed + i, bool(s), 0)
+        for row in info["per_task"]
+        for i, s in enumerate(row["metrics"]["successes"])
+    ]
+    per_task = {t: info["per_group"][t]["pc_success"] / 100.0 for t in TASK_NAMES}
+    success = sum(e.success for e in episodes) / len(episodes)
+    print(f"evaluated {name}: {success:.1%} in {seconds:.0f} s ({per_task})")
+    return RunResult(name, {}, success, len(episodes), 0.0, per_task, None, round(seconds, 1), episodes)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Runs the chain; returns 0."""
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--demos", type=int, default=100, help="demonstrations per task (the paper: 100)")
+    parser.add_argument("--trials", type=int, default=20, help="test scenes per task (the paper: 20)")
+    parser.add_argument("--steps", type=int, default=1000, help="optimizer steps of every trained row")
+    parser.add_argument("--batch_size", type=int, default=8)
+    parser.add_argument("--image_size", type=int, default=96, help="the env's, the dataset's and SC-VLA's")
+    parser.add_argument("--seed", type=int, default=0, help="lerobot-eval --seed (test scenes seed.. )")
+    parser.add_argument("--output_dir", default="outputs/keyframe_tasks")
+    parser.add_argument("--results_file", default=None)
+    args = parser.parse_args(argv)
+    start = time.time()
+    out = Path(args.output_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    t0 = time.time()
+    data = build_keyframe_demos(
+        BuildKeyframeDemosConfig(
+            episodes_per_task=args.demos, image_size=args.image_size, root=str(out / "demos"), repo_id=REPO_ID
+        )  # fmt: skip
+    )
+    record = json.loads((data / "meta" / "scvla_build.json").read_text())
+    print(f"demonstrations: {record['summary']} in {time.time() - t0:.0f} s")
+    budget = f"{args.steps} steps, batch {args.batch_size}, {args.image_size} px"
+    scvla, _ = train("scvla", ["--policy.type=scvla", f"--policy.image_size={args.image_size}"], data, out,
+                     args.steps, args.batch_size)  # fmt: skip
+    act, _ = train("act", ACT_ARGS, data, out, args.steps, args.batch_size)
+    rows = [
+        (evaluate("act", [f"--policy.path={act}"], out, args.trials, args.image_size, args.seed),
+         {"policy": "LeRobot ACT (ResNet-18 from scratch), image + state", "budget": budget}),
+        (evaluate("scvla_fast", [f"--policy.path={scvla}"], out, args.trials, args.image_size, args.seed),
+         {"policy": "SC-VLA fast (tiny backbone from scratch), image + task", "budget": budget}),
+        (evaluate("demonstrator", ["--policy.type=scvla_demonstrator"], out, args.trials, args.image_size,
+                  args.seed),
+         {"policy": "scripted demonstrator (privileged oracle)", "note": "reads the task's ground truth"}),
+    ]  # fmt: skip
+    names = {"act": "ACT", "scvla_fast": "SC-VLA Fast", "demonstrator": "Demonstrator (oracle)"}
+    runs = []
+    for run, settings in rows:
+        run.name, run.settings = names[run.name], settings
+        runs.append(run)
+    if args.results_file:
+        prov = provenance()
+        prov["command"] = ["python", "examples/keyframe_tasks.py", *(sys.argv[1:] if argv is None else argv)]
+        scenes = {
+            "description": (
+                f"SAPIEN analogs of the paper's RLBench tasks (not RLBench), {args.trials} test scenes "
+                f"per task (sapien_keyframes test split, lerobot-eval --seed={args.seed}); trained on "
+                f"{record['summary']} scripted demonstrations (train split)"
+            ),
+            "episodes": args.trials * len(TASK_NAMES),
+            "columns": "per_category",
+        }
+        results = ResultsFile(title="Keyframe tasks", scenes=scenes, runs=runs, reference="ACT", **prov)
+        print(f"results: {results.save(args.results_file)}")
+    print(f"done in {time.time() - start:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
