@@ -178,11 +178,20 @@ def _ci(value: list[float] | None) -> str:
     return f"{d:+.1%} [{lo:+.1%}, {hi:+.1%}] (n={n})"
 
 
+def success_with_split(row: dict[str, Any], name: str) -> str:
+    """``13.9% (12% / 17%)``: a round's success on ``name`` and, where known, on seen / unseen categories."""
+    split = row.get(f"{name}_seen_unseen")
+    if not split or all(v is None for v in split) or row.get(name) is None:
+        return _pct(row.get(name))
+    parts = ["—" if v is None else f"{v:.0%}" for v in split]
+    return f"{_pct(row[name])} ({' / '.join(parts)})"
+
+
 def render_comparison_table(data: dict[str, Any]) -> str:
     """Markdown: a row per run and round, then each run's compared round against its base, paired."""
     lines = [
         "| method | round | fine-tuned | samples gained / in buffer | rollout fast → fast + slow | "
-        "expert calls / ep | Test fast | Test B fast | train fast |",
+        "expert calls / ep | Test fast (seen / unseen) | Test B fast (seen / unseen) | train fast |",
         "|---|---|---|---|---|---|---|---|---|",
     ]
     for run in data["runs"]:
@@ -198,7 +207,7 @@ def render_comparison_table(data: dict[str, Any]) -> str:
                 "base" if r["round"] == 0 else ("yes" if r["updated"] else "no"),
                 f"{r['samples_gained']} / {r['buffer_samples']}", rollout,
                 "—" if calls is None else f"{calls:.2f}",
-                _pct(r["test"]), _pct(r["test_b"]), _pct(r["train"]),
+                success_with_split(r, "test"), success_with_split(r, "test_b"), _pct(r["train"]),
             ]) + " |")  # fmt: skip
     lines += [
         "",
@@ -283,4 +292,5 @@ __all__ = [
     "main",
     "plot_comparison",
     "render_comparison_table",
+    "success_with_split",
 ]

@@ -6,7 +6,13 @@ import json
 
 import pytest
 
-from lerobot_scvla.cpl.compare import compare_runs, main, plot_comparison, render_comparison_table
+from lerobot_scvla.cpl.compare import (
+    compare_runs,
+    main,
+    plot_comparison,
+    render_comparison_table,
+    success_with_split,
+)
 from lerobot_scvla.results_tables import render_file
 
 SCENES = [("Box", i) for i in range(10)]
@@ -55,6 +61,9 @@ def test_compare_pairs_the_last_round_with_the_base(tmp_path):
     table = render_comparison_table(data)
     assert "| ema (α=0.999, per step) | 0 | base |" in table and "+40.0% [" in table and "(n=10)" in table
     assert data["round"] == 1 and "round 1 − base" in table
+    seen_split = {**ema["rounds"][1], "test_seen_unseen": [0.5, None], "test": 0.4}
+    assert success_with_split(seen_split, "test") == "40.0% (50% / —)"
+    assert success_with_split({"test": 0.4, "test_seen_unseen": [None, None]}, "test") == "40.0%"
     png = plot_comparison(data, tmp_path / "plot.png")
     assert png.stat().st_size > 1000
 
