@@ -96,6 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--output_dir", default="outputs/keyframe_tasks")
     parser.add_argument("--results_file", default=None)
     args = parser.parse_args(argv)
+    prov = provenance()  # the commit the run starts from (the files are written hours later)
     start = time.time()
     out = Path(args.output_dir)
     out.mkdir(parents=True, exist_ok=True)
@@ -126,7 +127,6 @@ def main(argv: list[str] | None = None) -> int:
         run.name, run.settings = names[run.name], settings
         runs.append(run)
     if args.results_file:
-        prov = provenance()
         prov["command"] = ["python", "examples/keyframe_tasks.py", *(sys.argv[1:] if argv is None else argv)]
         scenes = {
             "description": (
