@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from lerobot_scvla.sim.keyframe_tasks.base import KeyframeTask, to_world
+from lerobot_scvla.sim.keyframe_tasks.base import HingedPanel, KeyframeTask, to_world
 from lerobot_scvla.sim.keyframe_tasks.physics import (
     TASK_GROUPS,
     add_boxes,
@@ -27,7 +27,6 @@ from lerobot_scvla.sim.keyframe_tasks.physics import (
 )
 from lerobot_scvla.sim.objects.box import hollow_box
 from lerobot_scvla.sim.objects.parts import box_from_bounds
-from lerobot_scvla.sim.rotations import axis_angle_matrix
 
 CLOSED_THRESHOLD = 0.2
 """Success: the lid is closer than this to shut (rad, about 11 degrees)."""
@@ -58,7 +57,7 @@ _COLOUR = (0.6, 0.45, 0.3)
 
 
 @dataclass(frozen=True)
-class BoxGeometry:
+class BoxGeometry(HingedPanel):
     """The ground truth a demonstrator needs (world frame unless named local).
 
     Attributes:
@@ -81,17 +80,15 @@ class BoxGeometry:
     height: float
     start_angle: float
 
-    def lid_rotation(self, angle: float) -> NDArray[np.float64]:
-        """The lid's world rotation at ``angle`` (its local frame: x from hinge to free edge, z up at 0)."""
-        return axis_angle_matrix(self.hinge_axis, angle) @ self.base_matrix[:3, :3]
+    @property
+    def rest_rotation(self) -> NDArray[np.float64]:
+        """The shut lid's frame (x from hinge to free edge, z up): the box's own rotation."""
+        return self.base_matrix[:3, :3]
 
-    def top_point(self, angle: float, radius: float) -> NDArray[np.float64]:
-        """The point on the lid's top face ``radius`` from the hinge, mid-width, at ``angle`` (world)."""
-        return self.hinge_point + self.lid_rotation(angle) @ np.array([radius, 0.0, self.lid_thickness])
-
-    def push_direction(self, angle: float) -> NDArray[np.float64]:
-        """The top face's inward normal at ``angle``: the direction that closes the lid (world)."""
-        return self.lid_rotation(angle) @ np.array([0.0, 0.0, -1.0])
+    @property
+    def panel_thickness(self) -> float:
+        """The lid's thickness."""
+        return self.lid_thickness
 
 
 class CloseBoxTask(KeyframeTask):
@@ -106,9 +103,7 @@ class CloseBoxTask(KeyframeTask):
 
     name = "close_box"
 
-    def __init__(self, scene: Any, articulation: Any, seed: int, geometry: BoxGeometry) -> None:
-        super().__init__(scene, articulation, seed)
-        self.geometry = geometry
+    geometry: BoxGeometry
 
     def success(self) -> bool:
         """The lid is within :data:`CLOSED_THRESHOLD` of shut."""

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from lerobot_scvla.sim.keyframe_tasks.base import KeyframeTask, to_world
+from lerobot_scvla.sim.keyframe_tasks.base import HingedPanel, KeyframeTask, to_world
 from lerobot_scvla.sim.keyframe_tasks.physics import (
     TASK_GROUPS,
     add_boxes,
@@ -27,7 +27,6 @@ from lerobot_scvla.sim.keyframe_tasks.physics import (
     yaw_quat,
 )
 from lerobot_scvla.sim.objects.parts import box_from_bounds, carcass
-from lerobot_scvla.sim.rotations import axis_angle_matrix
 
 CLOSED_THRESHOLD = 0.2
 """Success: the door is closer than this to shut (rad, about 11 degrees)."""
@@ -56,7 +55,7 @@ _COLOUR = (0.9, 0.9, 0.92)
 
 
 @dataclass(frozen=True)
-class DoorGeometry:
+class DoorGeometry(HingedPanel):
     """The ground truth a demonstrator needs (world frame).
 
     The door's own frame: ``x`` from the hinge to the free edge, ``z`` the outer face's normal (out of the
@@ -84,17 +83,15 @@ class DoorGeometry:
     top_height: float
     start_angle: float
 
-    def door_rotation(self, angle: float) -> NDArray[np.float64]:
-        """The door frame's world rotation at ``angle`` (see the class)."""
-        return axis_angle_matrix(self.hinge_axis, angle) @ self.shut_rotation
+    @property
+    def rest_rotation(self) -> NDArray[np.float64]:
+        """The shut door's frame (see the class)."""
+        return self.shut_rotation
 
-    def face_point(self, angle: float, radius: float) -> NDArray[np.float64]:
-        """The point on the door's outer face ``radius`` from the hinge, mid-height, at ``angle`` (world)."""
-        return self.hinge_point + self.door_rotation(angle) @ np.array([radius, 0.0, self.door_thickness])
-
-    def push_direction(self, angle: float) -> NDArray[np.float64]:
-        """The outer face's inward normal at ``angle``: the direction that closes the door (world)."""
-        return self.door_rotation(angle) @ np.array([0.0, 0.0, -1.0])
+    @property
+    def panel_thickness(self) -> float:
+        """The door's thickness."""
+        return self.door_thickness
 
 
 class CloseFridgeTask(KeyframeTask):
@@ -109,9 +106,7 @@ class CloseFridgeTask(KeyframeTask):
 
     name = "close_fridge"
 
-    def __init__(self, scene: Any, articulation: Any, seed: int, geometry: DoorGeometry) -> None:
-        super().__init__(scene, articulation, seed)
-        self.geometry = geometry
+    geometry: DoorGeometry
 
     def success(self) -> bool:
         """The door is within :data:`CLOSED_THRESHOLD` of shut."""

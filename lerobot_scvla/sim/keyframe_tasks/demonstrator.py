@@ -229,7 +229,7 @@ def close_box_keyframes(
 
     def at(angle: float, back: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         z = geometry.push_direction(angle)
-        tip = geometry.top_point(angle, radius * geometry.lid_length) - back * z
+        tip = geometry.face_point(angle, radius * geometry.lid_length) - back * z
         return tip - PAD_DEPTH * z, tool_rotation(z, geometry.hinge_axis)
 
     return _arc_push(at, geometry.start_angle, push_keyframes)
@@ -259,7 +259,7 @@ def close_fridge_keyframes(geometry: DoorGeometry, push_keyframes: int = PUSH_KE
     def at(angle: float, back: float) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
         z = geometry.push_direction(angle)
         tip = geometry.face_point(angle, radius) - back * z
-        return tip - PAD_DEPTH * z, tool_rotation(z, geometry.door_rotation(angle)[:, 0])
+        return tip - PAD_DEPTH * z, tool_rotation(z, geometry.panel_rotation(angle)[:, 0])
 
     above = at(geometry.start_angle, PRE_PUSH)[0].copy()
     above[2] = geometry.top_height + DOOR_CLEARANCE

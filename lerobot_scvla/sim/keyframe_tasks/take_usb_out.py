@@ -94,9 +94,7 @@ class TakeUsbOutTask(KeyframeTask):
 
     name = "take_usb_out"
 
-    def __init__(self, scene: Any, articulation: Any, seed: int, geometry: PortGeometry) -> None:
-        super().__init__(scene, articulation, seed)
-        self.geometry = geometry
+    geometry: PortGeometry
 
     def success(self) -> bool:
         """The stick is out by more than :data:`OUT_THRESHOLD`."""

@@ -84,9 +84,7 @@ class ToiletSeatDownTask(KeyframeTask):
 
     name = "toilet_seat_down"
 
-    def __init__(self, scene: Any, articulation: Any, seed: int, geometry: SeatGeometry) -> None:
-        super().__init__(scene, articulation, seed)
-        self.geometry = geometry
+    geometry: SeatGeometry
 
     def success(self) -> bool:
         """The seat is within :data:`DOWN_THRESHOLD` of down."""

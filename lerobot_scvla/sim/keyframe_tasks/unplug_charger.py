@@ -96,9 +96,7 @@ class UnplugChargerTask(KeyframeTask):
 
     name = "unplug_charger"
 
-    def __init__(self, scene: Any, articulation: Any, seed: int, geometry: SocketGeometry) -> None:
-        super().__init__(scene, articulation, seed)
-        self.geometry = geometry
+    geometry: SocketGeometry
 
     def success(self) -> bool:
         """The charger is out by more than :data:`OUT_THRESHOLD`."""
