@@ -40,6 +40,16 @@ def _versus(run: RunResult, reference: RunResult | None) -> str:
     return f"{diff:+.1%} [{lo:+.1%}, {hi:+.1%}]"
 
 
+def _with_footer(lines: list[str], results: ResultsFile) -> str:
+    """The table's lines, then the line saying which scenes, commit and command produced it."""
+    scenes = results.scenes
+    footer = (
+        f"{scenes.get('episodes', '?')} episodes per row: {scenes.get('description', '')} "
+        f"(commit `{results.commit[:12]}`, `{' '.join(results.command)}`, {results.created[:10]})."
+    )
+    return "\n".join([*lines, "", footer]) + "\n"
+
+
 def render_table(results: ResultsFile) -> str:
     """A results file as a Markdown table: a row per run, with its paired difference to the reference."""
     reference = results.run(results.reference) if results.reference else None
@@ -54,13 +64,7 @@ def render_table(results: ResultsFile) -> str:
         calls = "—" if run.expert_calls_per_episode is None else f"{run.expert_calls_per_episode:.2f}"
         cells = [run.name, _settings(run), f"{run.success:.1%}", f"{run.attempts_per_episode:.2f}", calls]
         lines.append("| " + " | ".join([*cells, _versus(run, reference)]) + " |")
-    scenes = results.scenes
-    lines.append("")
-    lines.append(
-        f"{scenes.get('episodes', '?')} episodes per row: {scenes.get('description', '')} "
-        f"(commit `{results.commit[:12]}`, `{' '.join(results.command)}`, {results.created[:10]})."
-    )
-    return "\n".join(lines) + "\n"
+    return _with_footer(lines, results)
 
 
 def _per_category_table(results: ResultsFile, reference: RunResult | None, vs: str) -> str:
@@ -74,13 +78,7 @@ def _per_category_table(results: ResultsFile, reference: RunResult | None, vs: s
         per = [f"{run.per_category[c]:.0%}" if c in run.per_category else "—" for c in categories]
         cells = [run.name, _settings(run), f"{run.success:.1%}", *per, _versus(run, reference)]
         lines.append("| " + " | ".join(cells) + " |")
-    scenes = results.scenes
-    lines.append("")
-    lines.append(
-        f"{scenes.get('episodes', '?')} episodes per row: {scenes.get('description', '')} "
-        f"(commit `{results.commit[:12]}`, `{' '.join(results.command)}`, {results.created[:10]})."
-    )
-    return "\n".join(lines) + "\n"
+    return _with_footer(lines, results)
 
 
 def render_file(path: Path) -> str:

@@ -14,13 +14,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from dataset_builders.keyframes.write import ACTION_NAMES
 from lerobot_scvla import keys
 from lerobot_scvla.envs.keyframes_env import SapienKeyframesEnv
 from lerobot_scvla.sim.keyframe_tasks.codec import KEYFRAME_ACTION_DIM, encode_keyframe
 from lerobot_scvla.sim.keyframe_tasks.keyframe_world import demonstrator_keyframes
-
-ACTION_NAMES = ["px", "py", "pz", "ux", "uy", "uz", "fx", "fy", "fz", "gripper_open"]
-"""The action's columns (the same as ``scvla-build-keyframes``' datasets)."""
 
 STATE_NAMES = ["px", "py", "pz", "ux", "uy", "uz", "fx", "fy", "fz", "gripper_opening"]
 """The state's columns: the tool pose now and the finger opening (0 shut .. 1 fully open)."""
