@@ -5,8 +5,10 @@ train split) -> train (SC-VLA, the constant pose, LeRobot's ACT) -> experts (the
 -> evaluate (lerobot-eval on held-out test scenes: the baselines, the equal-budget baselines, fast and
 fast + slow) -> cpl (continuous policy learning rounds) -> visualize (a Rerun recording of one episode).
 Every size is a flag, e.g. ``scvla-demo --output_dir=outputs/demo --build.num_success=200
---train.steps=800`` or ``--stages='[doctor,render]'``; ``--assets=<folder>`` runs every stage on
-PartNet-Mobility objects instead of the procedural ones (docs/partnet.md).
+--train.steps=800`` or ``--stages='[doctor,render]'`` (a run of some stages uses the results of the stages
+it does not run from an earlier run's ``summary.json`` in the same ``--output_dir``, e.g.
+``--stages='[evaluate]' --evaluate.task=unseen`` evaluates its checkpoints again); ``--assets=<folder>``
+runs every stage on PartNet-Mobility objects instead of the procedural ones (docs/partnet.md).
 
 The console shows a line as each stage starts and ends, progress bars, the results table, each distinct
 warning once and the final hints; everything else (library output, warnings, child processes, native output)
@@ -76,7 +78,11 @@ def demo(cfg: DemoConfig) -> RunContext:
     with console_session(log_path, verbose=cfg.verbose, name="scvla-demo"):
         logging.getLogger(__name__).info("scvla-demo %s", shlex.join(sys.argv[1:]))
         logging.getLogger(__name__).info("config:\n%s", draccus.dump(cfg))
-        ctx = run_stages(cfg, cfg.stages, RunContext(cfg.output_dir, assets=cfg.assets), log=echo)
+        ctx = RunContext(cfg.output_dir, assets=cfg.assets)
+        earlier = ctx.load_earlier_results(skip=cfg.stages)
+        if earlier:
+            echo(f"using the earlier run's {', '.join(earlier)} results ({cfg.output_dir / 'summary.json'})")
+        ctx = run_stages(cfg, cfg.stages, ctx, log=echo)
         rrd = (ctx.results.get("visualize") or {}).get("rrd")
         if rrd:
             from lerobot_scvla.viz import how_to_open

@@ -44,6 +44,26 @@ class RunContext:
         path.mkdir(parents=True, exist_ok=True)
         return path
 
+    def load_earlier_results(self, skip: list[str]) -> list[str]:
+        """Reads the results of an earlier run's stages from ``summary.json``, except the stages in ``skip``.
+
+        A run of some stages (``--stages='[evaluate]'``) then uses the earlier run's build, train and experts
+        (their datasets and checkpoints) instead of failing for want of them. Returns the stages read.
+        """
+        path = self.output_dir / "summary.json"
+        if not path.is_file():
+            return []
+        try:
+            earlier = json.loads(path.read_text())
+        except json.JSONDecodeError as exc:
+            raise ValueError(
+                f"{path} is not readable JSON ({exc}); delete it or pick another --output_dir."
+            ) from None
+        loaded = [name for name in earlier if name not in skip and isinstance(earlier[name], dict)]
+        for name in loaded:
+            self.results[name] = earlier[name]
+        return loaded
+
     def save_summary(self) -> Path:
         """Writes ``summary.json`` with every stage's results."""
         path = self.output_dir / "summary.json"

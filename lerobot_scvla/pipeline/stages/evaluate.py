@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from lerobot_scvla.categories import resolve_task
 from lerobot_scvla.eval_runner import EnvFlags
 from lerobot_scvla.pipeline.stage import RunContext, stage
 
@@ -15,7 +16,8 @@ from lerobot_scvla.pipeline.stage import RunContext, stage
 class EvaluateStageConfig:
     """Flags of the evaluate stage.
 
-    Every row runs on the same scenes (``build.test_scenes`` held-out shapes per category). With
+    Every row runs on the same scenes (``build.test_scenes`` held-out shapes per category of the build's
+    categories, or ``scenes_per_category`` of each of ``task``'s categories). With
     ``max_corrections = n`` the table holds, beside the single-attempt rows, every row that may use ``n + 1``
     attempts: the equal-budget baselines and SC-VLA fast + slow.
 
@@ -35,6 +37,11 @@ class EvaluateStageConfig:
             candidates one per attempt), Fast x(n+1) (``fast_resample``: the fast prompt sampled again) and
             Fast-then-Experts (the fast pose, then the candidates; no detection, no correction prompt).
         image_size: the env's image size (default: the build stage's).
+        task: the categories to evaluate on (``--env.task``: ``seen``, ``unseen``, ``all`` or categories);
+            default: the build's (held-out shapes of the training categories). ``unseen`` evaluates the same
+            checkpoints on the ten categories none of them was trained on.
+        scenes_per_category: test scenes per category (default: the build's ``test_scenes``); with
+            ``lerobot-eval --seed=0`` the first ``k`` scenes are the same for every ``k``.
         results_file: where the results file goes (default ``<output_dir>/evaluate/results.json``); the
             README's demo table is generated from the committed ``docs/results/demo.json``.
     """
@@ -47,7 +54,15 @@ class EvaluateStageConfig:
     compare_both_experts: bool = True
     equal_budget: bool = True
     image_size: int | None = None
+    task: str = ""
+    scenes_per_category: int = 0
     results_file: str = ""
+
+    def __post_init__(self) -> None:
+        if self.task:
+            resolve_task(self.task)  # a bad category fails at parse time, naming it
+        if self.scenes_per_category < 0:
+            raise ValueError(f"evaluate.scenes_per_category={self.scenes_per_category} must be >= 0.")
 
 
 @dataclass
@@ -81,8 +96,9 @@ def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
         raise RuntimeError("The evaluate stage needs the build and train stages: run them in the same job.")
     here = ctx.stage_dir("evaluate")
     size = cfg.image_size or build["image_size"]
+    categories = _categories(cfg, build, ctx)
     fast = EnvFlags(
-        task=",".join(build["categories"]),
+        task=",".join(categories),
         split="test",
         seed=build["seed"],
         max_attempts=1,
@@ -90,7 +106,7 @@ def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
         assets=ctx.assets,
         state_placeholder=True,
     )
-    n = build["test_scenes"]
+    n = cfg.scenes_per_category or build["test_scenes"]
     expert_path = cfg.expert_path or (ctx.results.get("experts") or {}).get("expert_path", "")
     expert = cfg.expert if cfg.expert != "auto" else ("learned" if expert_path else "depth")
     rows = _rows(cfg, build, train, fast, expert, expert_path)
@@ -98,7 +114,7 @@ def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
     for row in rows:
         name, logged = row.name, row.logged
         slug = re.sub(r"[^a-z0-9]+", "_", name.lower()).strip("_")
-        with progress(n * len(build["categories"]), f"eval {name}", "episode") as bar:
+        with progress(n * len(categories), f"eval {name}", "episode") as bar:
             result = run_lerobot_eval(
                 name, [*row.policy_args, "--policy.device=cpu"], row.env, n, here / slug, policy_log=logged,
                 log_file=child_output(), progress=bar.set,
@@ -115,13 +131,29 @@ def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
     (here / "table.txt").write_text(table + "\n")
     echo(table)
     out: dict[str, Any] = {r.name: r.summary() for r in results}
-    out["results_file"] = str(_write_results(cfg, ctx, build, rows, results, here))
+    out["results_file"] = str(_write_results(cfg, ctx, build, categories, n, rows, results, here))
     slow = [r for r in results if "policy_log" in r.extra and r.name.startswith("SC-VLA fast+slow")]
     if slow:
         out["fast_slow_env_log"] = str(slow[0].env_log)
         out["fast_slow_policy_log"] = slow[0].extra["policy_log"]
         out["image_size"] = size
     return out
+
+
+def _categories(cfg: EvaluateStageConfig, build: dict[str, Any], ctx: RunContext) -> list[str]:
+    """The categories every row is evaluated on: the build's, or those of ``cfg.task`` the assets have."""
+    if not cfg.task:
+        return list(build["categories"])
+    from lerobot_scvla.sim.sources import categories_with_assets
+
+    available = set(categories_with_assets(ctx.assets, "test"))
+    categories = [c for c in resolve_task(cfg.task) if c in available]
+    if not categories:
+        raise ValueError(
+            f"evaluate.task={cfg.task!r}: none of its categories has test scenes in assets={ctx.assets!r}; "
+            "name categories the assets have."
+        )
+    return categories
 
 
 def _rows(
@@ -192,6 +224,8 @@ def _write_results(
     cfg: EvaluateStageConfig,
     ctx: RunContext,
     build: dict[str, Any],
+    categories: list[str],
+    n: int,
     rows: list[EvalRow],
     results: list[Any],
     here: Path,
@@ -199,14 +233,18 @@ def _write_results(
     """Writes the stage's results file (every row with its settings and per-episode outcomes)."""
     from lerobot_scvla.results_file import new_results_file, run_result
 
-    n = build["test_scenes"]
+    trained = set(build["categories"])
+    kind = "held-out test shapes" if set(categories) <= trained else "test scenes"
+    unseen = [c for c in categories if c not in trained]
     scenes = {
-        "categories": build["categories"],
+        "categories": categories,
         "split": "test",
         "seed": build["seed"],
         "episodes_per_category": n,
-        "episodes": n * len(build["categories"]),
-        "description": f"{n} held-out test shapes of each of {', '.join(build['categories'])}",
+        "episodes": n * len(categories),
+        "description": f"{n} {kind} of each of {', '.join(categories)}"
+        + (f" (not trained on: {', '.join(unseen)})" if unseen and len(unseen) < len(categories) else "")
+        + (" (categories no policy was trained on)" if unseen and len(unseen) == len(categories) else ""),
     }
     runs = [
         run_result(r.name, row.settings, r.summary(), r.env_log) for row, r in zip(rows, results, strict=True)
