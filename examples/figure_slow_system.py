@@ -2,9 +2,9 @@ r"""The slow system's figures (paper Section 4.3 / Table 1), at a stated scale, 
 
 Prints, and writes as JSON with ``--output_json``:
 
-1. detection and cause accuracy per cause on held-out failures (and detection on held-out successes) of
-   a test-split dataset from ``scvla-build-dataset --split=test`` (paper: detection position 0.98, rotation
-   0.89, both 0.84);
+1. detection and cause accuracy per cause (with the cause's confusion matrix) on held-out failures (and
+   detection on held-out successes) of a test-split dataset from ``scvla-build-dataset --split=test``
+   (paper: detection position 0.98, rotation 0.89, both 0.84);
 2. with ``lerobot-eval`` on seen and unseen categories: Fast, Fast+Slow (success after 1, 2, 3, 5 corrections,
    read from one run of ``--policy.slow.max_corrections=5``), and the fair baseline Fast x(n+1) (the fast
    system sampled again with the same attempt budget, ``--policy.ablations.slow_system=fast_resample``),
@@ -92,6 +92,7 @@ def detection_accuracy(
     p_yes: dict[str, list[float]] = {c.word: [] for c in (FailureCause.NONE, *ANSWERED_CAUSES)}
     cause_right = Counter()
     cause_n = Counter()
+    confusion: Counter[tuple[str, str]] = Counter()
     for i in range(len(ds)):
         item = ds[i]
         fid = int(item[keys.FAILURE_ID])
@@ -112,9 +113,12 @@ def detection_accuracy(
                 answer = policy.slow_system.cause(obs, obs.executed_pose)
                 cause_n[key] += 1
                 cause_right[key] += int(answer is truth)
+                confusion[key, answer.word] += 1
     out = detection_figures(p_yes, policy.config.slow.detect_threshold if threshold is None else threshold)
     out["cause"] = {k: round(cause_right[k] / n, 3) for k, n in cause_n.items()}
     out["cause_n"] = dict(cause_n)
+    words = [c.word for c in ANSWERED_CAUSES]
+    out["cause_confusion"] = {t: {a: confusion[t, a] for a in words} for t in words if cause_n[t]}
     return out
 
 
@@ -178,6 +182,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
         for t, acc in held["sweep"].items():
             print(f"  threshold {t}: {acc}")
         print("held-out cause accuracy:", held["cause"])
+        print("cause confusion (true -> answered):", held["cause_confusion"])
         if args.detection_only:
             if args.output_json:
                 args.output_json.write_text(json.dumps(results, indent=2))
