@@ -47,7 +47,8 @@ def make_world(cfg: BuildDatasetConfig) -> Any:
 
     world = get_world(render=True, image_size=cfg.image_size)
     if not getattr(world, "_scvla_warm", False):
-        world.load(SceneKey(cfg.build_categories[0], cfg.split, cfg.seed, 0), assets=cfg.assets)
+        key = SceneKey(cfg.build_categories[0], cfg.split, cfg.seed, 0)
+        world.load(key, assets=cfg.assets, split_file=cfg.split_file)
         world.render()
         world._scvla_warm = True
     return world

@@ -195,7 +195,7 @@ class BuildDatasetConfig(SceneFlags):
         """
         from lerobot_scvla.sim.sources import categories_with_assets
 
-        available = categories_with_assets(self.assets, self.split)
+        available = categories_with_assets(self.assets, self.split, self.split_file)
         what = "procedural generator" if self.assets == PROCEDURAL else f"object in {self.assets}"
         wanted = self.categories
         have = [c for c in wanted if c in available]

@@ -186,6 +186,7 @@ def relabel_dataset(cfg: RelabelConfig, provider: CandidateProvider | None = Non
     if seed is None and keys.SCENE_SEED not in src.meta.features:
         raise ValueError("The source has no build record: pass --seed (the scene seed it was built with).")
     assets = cfg.assets or params.get("assets") or PROCEDURAL
+    split_file = params.get("split_file", "") if assets == params.get("assets") else ""
     k_frames = cfg.corrections_per_failure or params.get("corrections_per_failure") or 4
     root = Path(cfg.root) if cfg.root else None
     if root is not None and root.exists():
@@ -229,7 +230,7 @@ def relabel_dataset(cfg: RelabelConfig, provider: CandidateProvider | None = Non
             int(frame[keys.SCENE_SEED].reshape(-1)[0]) if keys.SCENE_SEED in frame else int(seed),
             int(frame[keys.SCENE_INDEX].reshape(-1)[0]),
         )
-        spec = world.load(key, assets=assets)
+        spec = world.load(key, assets=assets, split_file=split_file)
         ctx = FailureContext(
             task=frame["task"],
             front=frame[keys.FRONT],

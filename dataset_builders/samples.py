@@ -282,7 +282,7 @@ def make_sample(world: SapienWorld, job: SampleJob, cfg: BuildDatasetConfig) -> 
     stats = {"tries": 0, "moves": 0, "attempts": 0, "candidates_executed": 0}
     stats.update({"candidates_succeeded": 0, "fallbacks": 0, "rejected_corrections": 0})
     for move in range(cfg.sampling.max_scene_moves + 1):
-        spec = world.load(job.scene_key(move), assets=cfg.assets)
+        spec = world.load(job.scene_key(move), assets=cfg.assets, split_file=cfg.split_file)
         front = world.render()
         stats["moves"] = move
         for attempt in range(cfg.sampling.max_tries):

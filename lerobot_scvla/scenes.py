@@ -13,7 +13,6 @@ scenes) and ``seed`` salts it.
 from __future__ import annotations
 
 import hashlib
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -23,8 +22,6 @@ from lerobot_scvla.categories import resolve_task
 
 SPLITS = ("train", "test", "test_b")
 PROCEDURAL = "procedural"
-SPLIT_FILE_ENV = "LEROBOT_SCVLA_PARTNET_SPLIT_FILE"
-"""Where the ``split_file`` flag is handed to the PartNet-Mobility loader (and to spawned workers)."""
 
 
 @dataclass
@@ -39,8 +36,9 @@ class SceneFlags:
         seed: salts every scene's random draw; scene ``i`` depends on (category, split, seed, i) alone.
         split_file: with a PartNet-Mobility folder, the objects of each split: a text file of model ids (one
             per line, Where2Act's ``stats/*.txt``) listing the ``split`` flag's objects, or a JSON file
-            ``{"train": [ids], "test": [ids]}``. Empty: the default split (docs/partnet.md). Setting it sets
-            ``LEROBOT_SCVLA_PARTNET_SPLIT_FILE`` for this process and its workers.
+            ``{"train": [ids], "test": [ids]}``. Empty: the default split (docs/partnet.md). It is handed to
+            every scene the env or builder draws (``World.load(..., split_file=...)``), and is recorded in a
+            built dataset's ``meta/scvla_build.json``.
     """
 
     task: str = "seen"
@@ -68,7 +66,7 @@ class SceneFlags:
                 raise ValueError(f"split_file={self.split_file!r} is not a file.")
             if self.assets == PROCEDURAL:
                 raise ValueError("split_file lists PartNet-Mobility objects: pass --assets=<folder> with it.")
-            os.environ[SPLIT_FILE_ENV] = str(path.resolve())
+            self.split_file = str(path.resolve())  # the same file for workers and later readers of the record
 
     @property
     def categories(self) -> list[str]:

@@ -92,6 +92,7 @@ class SapienArticulatedEnvConfig(SceneFlags, EnvConfig):
         return {
             "split": self.split,
             "assets": self.assets,
+            "split_file": self.split_file,
             "seed": self.seed,
             "max_attempts": self.max_attempts,
             "image_size": self.image_size,

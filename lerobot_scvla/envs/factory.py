@@ -47,7 +47,7 @@ def available_categories(cfg: EnvConfig) -> list[str]:
     from lerobot_scvla.scenes import PROCEDURAL
     from lerobot_scvla.sim.sources import categories_with_assets
 
-    available = categories_with_assets(cfg.assets, cfg.split)
+    available = categories_with_assets(cfg.assets, cfg.split, cfg.split_file)
     procedural = cfg.assets == PROCEDURAL
     what = "a procedural generator" if procedural else f"PartNet-Mobility objects in {cfg.assets}"
     wanted = cfg.categories

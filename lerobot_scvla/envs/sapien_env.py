@@ -42,6 +42,8 @@ class SapienArticulatedEnv(gym.Env):
         split: ``train`` | ``test`` | ``test_b``.
         assets: ``procedural`` or a folder of PartNet-Mobility objects (:mod:`lerobot_scvla.sim.partnet`).
         seed: salts the scenes.
+        split_file: with a PartNet-Mobility folder, the file listing each split's objects
+            (``--env.split_file``).
         max_attempts: attempts per episode.
         image_size: square image size.
         oracle_labels: add ``oracle.success`` / ``oracle.cause`` of the last attempt to the observation.
@@ -63,11 +65,12 @@ class SapienArticulatedEnv(gym.Env):
         oracle_labels: bool = False,
         rollout_log: str | None = None,
         state_placeholder: bool = False,
+        split_file: str = "",
     ) -> None:
         super().__init__()
         self.category = check_category(category)
         self.assets = assets if assets == PROCEDURAL else str(Path(assets).expanduser())
-        self.split, self.scene_seed = split, seed
+        self.split, self.scene_seed, self.split_file = split, seed, split_file
         self.max_attempts, self.image_size = max_attempts, image_size
         self.oracle_labels, self.rollout_log = oracle_labels, rollout_log
         self.state_placeholder = state_placeholder
@@ -152,7 +155,7 @@ class SapienArticulatedEnv(gym.Env):
         from lerobot_scvla.sim.world import get_world
 
         world = get_world(render=True, image_size=self.image_size)
-        self._spec = world.load(self.scene_key, assets=self.assets)
+        self._spec = world.load(self.scene_key, assets=self.assets, split_file=self.split_file)
         self._initial = world.render()
         self._end_rgb = self._initial.rgb
         self._attempt = 0

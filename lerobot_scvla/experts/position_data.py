@@ -71,8 +71,12 @@ def contact_label(success: bool, cause: FailureCause) -> float | None:
     return None
 
 
-def dense_mask(view: RGBDView, key: SceneKey, assets: str = PROCEDURAL) -> NDArray[np.bool_]:
+def dense_mask(
+    view: RGBDView, key: SceneKey, assets: str = PROCEDURAL, split_file: str = ""
+) -> NDArray[np.bool_]:
     """The target's affordance region seen through each pixel of scene ``key`` (privileged).
+
+    ``assets`` and ``split_file`` are the dataset's (its build record's).
 
     Raises:
         ValueError: when the regenerated camera is not the view's (the key or the seed is wrong).
@@ -80,7 +84,7 @@ def dense_mask(view: RGBDView, key: SceneKey, assets: str = PROCEDURAL) -> NDArr
     from lerobot_scvla.sim.labels import affordance_mask
     from lerobot_scvla.sim.spec import make_scene_spec
 
-    spec = make_scene_spec(key, (view.width, view.height), None, assets)
+    spec = make_scene_spec(key, (view.width, view.height), None, assets, split_file)
     if view.extrinsics is not None:
         err = float(np.abs(spec.camera.extrinsics - view.extrinsics).max())
         if err > EXTRINSICS_TOLERANCE:
@@ -127,6 +131,7 @@ def load_position_samples(
     ds = open_dataset(repo_id, root=root, depth_output_unit="m")
     params = (read_build_info(ds.root) or {}).get("params", {})
     seed, assets = params.get("seed"), params.get("assets", PROCEDURAL)
+    split_file = params.get("split_file", "")
     has_seed = keys.SCENE_SEED in ds.meta.features
     if dense_labels and seed is None and not has_seed:
         raise ValueError(
@@ -176,7 +181,7 @@ def load_position_samples(
         mask = None
         scene = (cats[cat], SPLITS[split], index)
         if dense_labels:
-            mask = dense_mask(view, SceneKey(scene[0], scene[1], scene_seed, index), assets)
+            mask = dense_mask(view, SceneKey(scene[0], scene[1], scene_seed, index), assets, split_file)
             on_depth = float(view.valid[mask].mean()) if mask.any() else 1.0
             if on_depth < MIN_MASK_ON_DEPTH:
                 skipped += 1

@@ -11,26 +11,27 @@ from lerobot_scvla.sim.objects import PROCEDURAL_SOURCE
 from lerobot_scvla.sim.objects.source import ObjectSource
 
 
-def object_source(assets: str) -> ObjectSource:
+def object_source(assets: str, split_file: str = "") -> ObjectSource:
     """The source of ``assets``: the procedural generators, or the PartNet-Mobility folder ``assets``.
 
-    The PartNet-Mobility loader is imported on first use.
+    ``split_file`` (a folder's ``--split_file``) lists each split's objects. The PartNet-Mobility loader is
+    imported on first use.
     """
     if assets == PROCEDURAL:
         return PROCEDURAL_SOURCE
     from lerobot_scvla.sim.partnet.source import PartNetSource
 
-    return PartNetSource(assets)
+    return PartNetSource(assets, split_file)
 
 
-def categories_with_assets(assets: str, split: str | None = None) -> list[str]:
+def categories_with_assets(assets: str, split: str | None = None, split_file: str = "") -> list[str]:
     """The categories scenes can be built for: all procedural ones, or those a PartNet-Mobility folder has.
 
     ``assets`` is a scene flag's value (``procedural`` or a folder); the env and the builders both use this.
     With a ``split``, a folder's categories without a usable object in it are left out (one warning line
     each).
     """
-    source = object_source(assets)
+    source = object_source(assets, split_file)
     if split is None or assets == PROCEDURAL:
         return source.categories()
     return source.categories(split)  # type: ignore[call-arg]

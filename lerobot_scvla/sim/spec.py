@@ -196,6 +196,7 @@ def make_scene_spec(
     image_size: int | tuple[int, int] = 224,
     suction: SuctionConfig | None = None,
     assets: str = PROCEDURAL,
+    split_file: str = "",
 ) -> SceneSpec:
     """The scene ``key`` names, a function of the key and the assets (``image_size`` sets the intrinsics).
 
@@ -206,10 +207,11 @@ def make_scene_spec(
         assets: ``procedural`` (the category's generator) or a folder of PartNet-Mobility objects
             (:mod:`lerobot_scvla.sim.partnet`: shape ``i`` is the category's ``i``-th object there); the
             objects come through :func:`lerobot_scvla.sim.sources.object_source`.
+        split_file: with a PartNet-Mobility folder, the file listing each split's objects (``--split_file``).
     """
     width, height = (image_size, image_size) if isinstance(image_size, int) else image_size
     orng = key.object_rng()
-    source = object_source(assets)
+    source = object_source(assets, split_file)
     ids = source.shape_ids(key.category, key.shape_split)
     shape_id = int(ids[int(orng.integers(len(ids)))])
     obj = source.make(key.category, shape_id)

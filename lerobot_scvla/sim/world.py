@@ -217,13 +217,14 @@ class SapienWorld:
         else:  # pragma: no cover - the description only has these
             raise TypeError(f"Unknown primitive {type(prim).__name__}.")
 
-    def load(self, key: SceneKey, assets: str = PROCEDURAL) -> SceneSpec:
+    def load(self, key: SceneKey, assets: str = PROCEDURAL, split_file: str = "") -> SceneSpec:
         """Builds scene ``key`` (object, joint start, camera, lighting) and returns its spec.
 
         The Scene and camera are kept; only the articulation is rebuilt. ``assets`` is ``procedural`` or a
-        folder of PartNet-Mobility objects (see :func:`~lerobot_scvla.sim.spec.make_scene_spec`).
+        folder of PartNet-Mobility objects, with ``split_file`` listing its splits' objects (see
+        :func:`~lerobot_scvla.sim.spec.make_scene_spec`).
         """
-        spec = make_scene_spec(key, self.image_size, self.suction, assets)
+        spec = make_scene_spec(key, self.image_size, self.suction, assets, split_file)
         self.load_spec(spec)
         return spec
 

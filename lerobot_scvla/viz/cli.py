@@ -60,6 +60,7 @@ def build_parser() -> argparse.ArgumentParser:
     _flag(r, "category", default=None, help="the category, when the log holds the scene index in several")
     _flag(r, "image_size", type=int, default=DEFAULT_IMAGE_SIZE, help="the env's image size (not in the log)")
     _flag(r, "assets", default="procedural", help="the env's --env.assets (a PartNet-Mobility folder)")
+    _flag(r, "split_file", default="", help="the env's --env.split_file (with a PartNet-Mobility folder)")
     _flag(r, "no_render", action="store_true", help="no SAPIEN rendering: geometry (ray-cast depth) only")
     o = p.add_argument_group("output")
     _flag(o, "mode", choices=MODES, default="spawn", help="spawn a viewer, save an .rrd, or serve it")
@@ -104,7 +105,13 @@ def main(argv: list[str] | None = None) -> int:
 def _run(args: argparse.Namespace, output: Path | None) -> int:
     from lerobot_scvla.viz.exports import load_dataset, record_dataset_episode
     from lerobot_scvla.viz.log_rollout import RolloutLogError, rollout_view
-    from lerobot_scvla.viz.log_sample import build_assets, build_seed, is_scvla_features, sample_view
+    from lerobot_scvla.viz.log_sample import (
+        build_assets,
+        build_seed,
+        build_split_file,
+        is_scvla_features,
+        sample_view,
+    )
     from lerobot_scvla.viz.recording import record_view
     from lerobot_scvla.viz.summary_png import plot_summary
 
@@ -119,6 +126,7 @@ def _run(args: argparse.Namespace, output: Path | None) -> int:
                 image_size=args.image_size,
                 render=not args.no_render,
                 assets=args.assets,
+                split_file=args.split_file,
             )
         except RolloutLogError as exc:
             print(f"scvla-viz: {exc}", file=sys.stderr)
@@ -139,6 +147,7 @@ def _run(args: argparse.Namespace, output: Path | None) -> int:
                     seed=0 if seed is None else seed,
                     depth_unit=args.depth_unit,
                     assets=build_assets(dataset.root),
+                    split_file=build_split_file(dataset.root),
                 )
                 print(f"Wrote {plot_summary(view, args.png)}")
         record_dataset_episode(dataset, args.mode, seed=args.seed, **common)

@@ -41,6 +41,7 @@ def save_episode_recording(
     heatmaps: Mapping[int, NDArray[np.floating]] | None = None,
     png_path: str | Path | None = None,
     assets: str = "procedural",
+    split_file: str = "",
 ) -> Path:
     """Saves one evaluated episode of a rollout log as an ``.rrd`` (and, if asked, its PNG summary).
 
@@ -57,6 +58,7 @@ def save_episode_recording(
         heatmaps: optional position-expert heat maps ``(H, W)`` by attempt index.
         png_path: also write the matplotlib summary there.
         assets: the env's ``--env.assets`` (not in the log).
+        split_file: the env's ``--env.split_file`` (not in the log).
 
     Returns:
         ``out_path``.
@@ -75,6 +77,7 @@ def save_episode_recording(
         render=render,
         heatmaps=heatmaps,
         assets=assets,
+        split_file=split_file,
     )
     out = Path(out_path)
     record_view(view, "save", output=out)
@@ -148,6 +151,7 @@ def summary_png(
     image_size: int = DEFAULT_IMAGE_SIZE,
     render: bool = True,
     assets: str = "procedural",
+    split_file: str = "",
 ) -> Path:
     """The PNG summary of one evaluated episode of a rollout log (images regenerated, as for the ``.rrd``)."""
     from lerobot_scvla.viz.log_rollout import rollout_view
@@ -160,6 +164,7 @@ def summary_png(
         image_size=image_size,
         render=render,
         assets=assets,
+        split_file=split_file,
     )
     return plot_summary(view, out_path)
 
@@ -173,7 +178,13 @@ def sample_summary_png(
     seed: int | None = None,
 ) -> Path:
     """The PNG summary of an SC-VLA dataset episode (its last frame)."""
-    from lerobot_scvla.viz.log_sample import build_assets, build_seed, is_scvla_features, sample_view
+    from lerobot_scvla.viz.log_sample import (
+        build_assets,
+        build_seed,
+        build_split_file,
+        is_scvla_features,
+        sample_view,
+    )
 
     ds = load_dataset(repo_id, root, episode_index)
     if not is_scvla_features(ds.features):
@@ -186,5 +197,6 @@ def sample_summary_png(
         title=f"{repo_id} · episode {episode_index}",
         seed=0 if seed is None else seed,
         assets=build_assets(ds.root),
+        split_file=build_split_file(ds.root),
     )
     return plot_summary(view, out_path)

@@ -184,9 +184,9 @@ def _attempt_view(j: JoinedAttempt) -> AttemptView:
     )
 
 
-def _assets_kw(assets: str) -> dict[str, str]:
-    """``{"assets": ...}`` for a PartNet-Mobility folder; nothing for procedural objects (the default)."""
-    return {} if assets == PROCEDURAL else {"assets": assets}
+def _assets_kw(assets: str, split_file: str = "") -> dict[str, str]:
+    """The scene-source keywords for a PartNet-Mobility folder (and its split file); none for procedural."""
+    return {} if assets == PROCEDURAL else {"assets": assets, "split_file": split_file}
 
 
 def _raycast_depth(spec) -> NDArray[np.float32]:
@@ -211,6 +211,7 @@ def rollout_view(
     render: bool = True,
     heatmaps: Mapping[int, NDArray[np.floating]] | None = None,
     assets: str = PROCEDURAL,
+    split_file: str = "",
 ) -> EpisodeView:
     """One evaluated episode of a rollout log, with its images regenerated.
 
@@ -223,6 +224,7 @@ def rollout_view(
         render: render RGB with the SAPIEN world (needs a Vulkan device); ``False`` ray casts depth only.
         heatmaps: optional ``(H, W)`` position-expert heat maps by attempt index.
         assets: the env's ``--env.assets`` (``procedural`` or a PartNet-Mobility folder; not in the log).
+        split_file: the env's ``--env.split_file`` (not in the log).
 
     Raises:
         RolloutLogError: see :func:`select_attempts`.
@@ -237,7 +239,7 @@ def rollout_view(
         from lerobot_scvla.sim.world import get_world
 
         world = get_world(render=True, image_size=image_size)
-        spec = world.load(key, **_assets_kw(assets))
+        spec = world.load(key, **_assets_kw(assets, split_file))
         obs = world.render()
         cam = CameraFrame(
             obs.intrinsics.astype(np.float64),
@@ -263,7 +265,7 @@ def rollout_view(
     else:
         from lerobot_scvla.sim.spec import make_scene_spec
 
-        spec = make_scene_spec(key, image_size, **_assets_kw(assets))
+        spec = make_scene_spec(key, image_size, **_assets_kw(assets, split_file))
         cam = CameraFrame(
             spec.camera.intrinsics.copy(),
             spec.camera.extrinsics.copy(),

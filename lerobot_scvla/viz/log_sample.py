@@ -94,13 +94,14 @@ def scene_key_of(frame: Mapping[str, Any], seed: int) -> SceneKey | None:
 
 
 def regenerate_affordance(
-    key: SceneKey, cam: CameraFrame, atol: float = 1e-3, assets: str = PROCEDURAL
+    key: SceneKey, cam: CameraFrame, atol: float = 1e-3, assets: str = PROCEDURAL, split_file: str = ""
 ) -> tuple[NDArray[np.bool_] | None, str]:
     """The affordance mask of scene ``key``, if it regenerates with the frame's camera.
 
     The scene is drawn again from its key (pure geometry, no rendering); it is the frame's scene only if the
     regenerated camera extrinsics equal the frame's (a wrong seed would differ). ``assets`` is the dataset's
-    (:func:`build_assets`): the camera alone does not tell a procedural object from a PartNet one.
+    (:func:`build_assets`): the camera alone does not tell a procedural object from a PartNet one; so is
+    ``split_file`` (:func:`build_split_file`), which picks a PartNet split's objects.
 
     Returns:
         ``(mask or None, why)``.
@@ -109,7 +110,7 @@ def regenerate_affordance(
     from lerobot_scvla.sim.spec import make_scene_spec
 
     try:
-        spec = make_scene_spec(key, (cam.width, cam.height), assets=assets)
+        spec = make_scene_spec(key, (cam.width, cam.height), assets=assets, split_file=split_file)
     except ValueError as exc:  # no generator or object for the category
         return None, f"affordance unknown: {exc}"
     if not np.allclose(spec.camera.extrinsics, cam.extrinsics, atol=atol):
@@ -128,6 +129,18 @@ def build_assets(root: str | Path | None) -> str:
     except (OSError, KeyError, TypeError, ValueError):
         return PROCEDURAL
     return str(assets) if assets and (assets == PROCEDURAL or Path(assets).is_dir()) else PROCEDURAL
+
+
+def build_split_file(root: str | Path | None) -> str:
+    """The ``--split_file`` a dataset was built with, from ``meta/scvla_build.json`` (default: none)."""
+    if root is None:
+        return ""
+    try:
+        params = json.loads((Path(root) / "meta" / "scvla_build.json").read_text())["params"]
+        split_file = params["split_file"]
+    except (OSError, KeyError, TypeError, ValueError):
+        return ""
+    return str(split_file) if split_file and Path(split_file).is_file() else ""
 
 
 def build_seed(root: str | Path | None) -> int | None:
@@ -150,6 +163,7 @@ def sample_view(
     affordance: NDArray[np.bool_] | None = None,
     heatmap: NDArray[np.floating] | None = None,
     assets: str = PROCEDURAL,
+    split_file: str = "",
 ) -> EpisodeView:
     """An SC-VLA dataset frame (as loaded by ``LeRobotDataset`` or as passed to ``add_frame``) as a view.
 
@@ -161,6 +175,7 @@ def sample_view(
         affordance: an ``(H, W)`` affordance mask to show instead of regenerating one.
         heatmap: an optional ``(H, W)`` position-expert heat map.
         assets: the dataset's ``--assets`` (:func:`build_assets`), to regenerate the affordance region.
+        split_file: the dataset's ``--split_file`` (:func:`build_split_file`).
     """
     front = to_hwc_uint8(frame[keys.FRONT])
     h, w = front.shape[:2]
@@ -211,7 +226,7 @@ def sample_view(
     facts["candidate source"] = source
     notes: list[str] = []
     if affordance is None and key is not None and seed is not None:
-        affordance, why = regenerate_affordance(key, cam, assets=assets)
+        affordance, why = regenerate_affordance(key, cam, assets=assets, split_file=split_file)
         notes.append(why)
     task = frame.get("task", "")
     return EpisodeView(
@@ -354,6 +369,7 @@ def log_dataset_episode(
         seed = build_seed(getattr(dataset, "root", None))
         seed = 0 if seed is None else seed
     assets = build_assets(getattr(dataset, "root", None))
+    split_file = build_split_file(getattr(dataset, "root", None))
     log_generic_styles(rec, {k: v for k, v in features.items() if not (scvla and k in schema_keys())})
     if scvla:
         entities.log_curve_styles(rec)
@@ -375,6 +391,7 @@ def log_dataset_episode(
                 depth_unit=unit,
                 heatmap=None if heatmaps is None else heatmaps.get(gidx),
                 assets=assets,
+                split_file=split_file,
             )
             clear_absent(rec, previous, view)
             log_sample(rec, view)

@@ -10,7 +10,6 @@ import pytest
 from lerobot_scvla.build_info import read_build_info
 from lerobot_scvla.sim.partnet.cache import PARTNET_CACHE_ENV
 from lerobot_scvla.sim.partnet.errors import PartNetWarning
-from lerobot_scvla.sim.partnet.splits import SPLIT_FILE_ENV
 from tests.builders.conftest import build_tiny_dataset
 from tests.sim.test_partnet import write_cabinet
 
@@ -20,9 +19,6 @@ DEV = Path(__file__).resolve().parents[3] / "shared" / "partnet_dev"
 @pytest.fixture(autouse=True)
 def _cache(tmp_path, monkeypatch):
     monkeypatch.setenv(PARTNET_CACHE_ENV, str(tmp_path / "cache"))
-    monkeypatch.setenv(
-        SPLIT_FILE_ENV, ""
-    )  # recorded, so a split_file flag's setting is undone after the test
 
 
 def write_broken_objects(root: Path, category: str) -> dict[str, str]:

@@ -234,6 +234,35 @@ def test_index_split_and_scene_spec(tmp_path):
         partnet_shape_ids(tmp_path, "Toilet", "test")
 
 
+def test_split_file_is_handed_down_not_set_in_the_environment(tmp_path):
+    """A split file swaps a split's objects through the scene functions; checking the flags sets nothing."""
+    import os
+
+    from lerobot_scvla.scenes import SceneFlags
+    from lerobot_scvla.sim.sources import categories_with_assets, object_source
+
+    train_id, test_id = _id_in("StorageFurniture", "train"), _id_in("StorageFurniture", "test")
+    write_cabinet(tmp_path / "objects" / train_id)
+    write_cabinet(tmp_path / "objects" / test_id)
+    swapped = tmp_path / "swapped.json"
+    swapped.write_text(f'{{"train": ["{test_id}"], "test": ["{train_id}"]}}')
+    before = dict(os.environ)
+    flags = SceneFlags(task="StorageFurniture", assets=str(tmp_path / "objects"), split_file=str(swapped))
+    assert dict(os.environ) == before and flags.split_file == str(swapped.resolve())
+    key = SceneKey("StorageFurniture", "test", 0, 3)
+    assert make_scene_spec(key, assets=flags.assets).obj.attributes["model_id"] == test_id
+    spec = make_scene_spec(key, assets=flags.assets, split_file=flags.split_file)
+    assert spec.obj.attributes["model_id"] == train_id
+    assert object_source(flags.assets, flags.split_file).shape_ids("StorageFurniture", "train") == [
+        object_source(flags.assets).shape_ids("StorageFurniture", "test")[0]
+    ]
+    no_test = tmp_path / "no_test.json"
+    no_test.write_text(f'{{"train": ["{train_id}"], "test": []}}')
+    with pytest.raises(PartNetError, match="no category has a usable object in the 'test' split"):
+        categories_with_assets(flags.assets, "test", str(no_test))
+    assert categories_with_assets(flags.assets, "test") == ["StorageFurniture"]
+
+
 def test_oracle_opens_every_part(tmp_path, physics_world):
     folder = tmp_path / _id_in("StorageFurniture", "test")
     write_cabinet(folder)

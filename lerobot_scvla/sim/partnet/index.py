@@ -19,7 +19,7 @@ from lerobot_scvla.categories import ALL_CATEGORIES
 from lerobot_scvla.sim.objects.base import stable_int
 from lerobot_scvla.sim.partnet.errors import PartNetError, PartNetWarning
 from lerobot_scvla.sim.partnet.loader import load_partnet_object
-from lerobot_scvla.sim.partnet.splits import active_split_file, split_members
+from lerobot_scvla.sim.partnet.splits import split_members
 from lerobot_scvla.sim.partnet.urdf import benchmark_category, default_category_map, read_meta
 
 _INDEX: dict[tuple, tuple[dict[str, list[Path]], dict[str, list[Path]]]] = {}
@@ -135,10 +135,11 @@ def skipped_objects(root: str | Path | None = None) -> dict[str, str]:
     return dict(sorted(out.items()))
 
 
-def partnet_shape_ids(
-    root: str | Path, category: str, split: str, split_file: str | None = None
-) -> list[int]:
+def partnet_shape_ids(root: str | Path, category: str, split: str, split_file: str = "") -> list[int]:
     """Shape ids (indices into :func:`partnet_index`'s list) of ``category``'s usable objects in ``split``.
+
+    ``split_file`` lists each split's objects (:mod:`~lerobot_scvla.sim.partnet.splits`; empty: the default
+    split).
 
     Raises:
         PartNetError: if the folder has no object of ``category``, or no usable one in ``split`` (the
@@ -151,7 +152,6 @@ def partnet_shape_ids(
             f"(it has: {', '.join(sorted(index))})."
         )
     folders = index[category]
-    split_file = split_file or active_split_file()
     members = split_members(
         category, [f.name for f in folders], [model_key(f) for f in folders], split, split_file
     )
@@ -171,7 +171,7 @@ def partnet_shape_ids(
     return ids
 
 
-def partnet_categories(root: str | Path, split: str | None = None) -> list[str]:
+def partnet_categories(root: str | Path, split: str | None = None, split_file: str = "") -> list[str]:
     """The benchmark categories the folder has objects of (usable ones in ``split``, when given), in order.
 
     With a split, each category left out is reported with one warning line.
@@ -186,7 +186,7 @@ def partnet_categories(root: str | Path, split: str | None = None) -> list[str]:
     out = []
     for c in cats:
         try:
-            partnet_shape_ids(root, c, split)
+            partnet_shape_ids(root, c, split, split_file)
             out.append(c)
         except PartNetError as exc:
             _warn_once(f"skipped category {c}: {exc}")

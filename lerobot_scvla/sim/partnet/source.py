@@ -35,18 +35,20 @@ class PartNetSource(ObjectSource):
 
     Args:
         root: the folder (as given: messages name it so).
+        split_file: a file listing each split's objects (``--split_file``); empty: the default split.
     """
 
-    def __init__(self, root: str | Path) -> None:
+    def __init__(self, root: str | Path, split_file: str = "") -> None:
         self.root = root
+        self.split_file = split_file
 
     def categories(self, split: str | None = None) -> list[str]:
         """The benchmark categories the folder has objects of (with usable ones in ``split``, when given)."""
-        return partnet_categories(self.root, split)
+        return partnet_categories(self.root, split, self.split_file)
 
     def shape_ids(self, category: str, split: str) -> list[int]:
         """Shape ids of ``category``'s usable objects in ``split`` (an error if there is none)."""
-        return partnet_shape_ids(self.root, category, split)
+        return partnet_shape_ids(self.root, category, split, self.split_file)
 
     def skipped(self) -> dict[str, str]:
         """``model id -> reason`` of the objects skipped so far in this process."""
@@ -57,7 +59,8 @@ class PartNetSource(ObjectSource):
         return make_partnet_object(self.root, category, shape_id)
 
     def __repr__(self) -> str:
-        return f"PartNetSource({str(self.root)!r})"
+        extra = f", split_file={self.split_file!r}" if self.split_file else ""
+        return f"PartNetSource({str(self.root)!r}{extra})"
 
 
 __all__ = ["PartNetSource", "make_partnet_object"]

@@ -8,7 +8,8 @@ Without a split file:
   categories: with two or more objects at least one is ``test`` and one ``train`` (the object hashed nearest
   the other side moves), and a category's single object is in both splits (there is no held-out shape).
 
-A split file (``--split_file`` / ``--env.split_file``, or :data:`SPLIT_FILE_ENV`) lists the objects instead:
+A split file (``--split_file`` / ``--env.split_file``, handed down explicitly to every function that picks a
+split's objects) lists the objects instead:
 a text file with one model id per line (anything after the first blank or comma on a line is ignored, so
 Where2Act's ``stats/*.txt`` lists work; ``#`` starts a comment) lists the asked split's objects, or a JSON
 file ``{"train": [ids], "test": [ids]}`` lists each split. ``test_b`` uses ``test``'s objects.
@@ -18,14 +19,11 @@ from __future__ import annotations
 
 import hashlib
 import json
-import os
 from pathlib import Path
 
 from lerobot_scvla.categories import SEEN_CATEGORIES
-from lerobot_scvla.scenes import SPLIT_FILE_ENV
 from lerobot_scvla.sim.partnet.errors import PartNetError
 
-# The split file in use when none is passed (the scene flag ``split_file`` sets it, for child processes too).
 TEST_FRACTION = 0.3
 
 
@@ -66,13 +64,8 @@ def read_split_file(path: str | Path, split: str) -> set[str]:
     return ids
 
 
-def active_split_file() -> str | None:
-    """The split file of :data:`SPLIT_FILE_ENV` (``None`` when unset)."""
-    return os.environ.get(SPLIT_FILE_ENV) or None
-
-
 def split_members(
-    category: str, model_ids: list[str], keys: list[int], split: str, split_file: str | None = None
+    category: str, model_ids: list[str], keys: list[int], split: str, split_file: str = ""
 ) -> list[int]:
     """Indices (into ``model_ids``) of the objects of ``category`` in ``split`` (see the module).
 
@@ -81,9 +74,8 @@ def split_members(
         model_ids: its objects' model ids.
         keys: the integers the hash splits on (:func:`~lerobot_scvla.sim.partnet.index.model_key`).
         split: ``train``, ``test`` or ``test_b``.
-        split_file: a split file (default :func:`active_split_file`).
+        split_file: a split file listing the objects (empty: the seeded hash split).
     """
-    split_file = split_file or active_split_file()
     if split_file:
         listed = read_split_file(split_file, split)
         return [i for i, m in enumerate(model_ids) if m in listed]
@@ -102,4 +94,4 @@ def split_members(
     return [i for i in range(n) if is_test[i] == test]
 
 
-__all__ = ["SPLIT_FILE_ENV", "TEST_FRACTION", "active_split_file", "read_split_file", "split_members"]
+__all__ = ["TEST_FRACTION", "read_split_file", "split_members"]
