@@ -39,6 +39,24 @@ def test_later_stages_name_what_they_need(tmp_path):
         visualize.run(visualize.VisualizeStageConfig(), ctx)
 
 
+def test_a_run_of_some_stages_reads_the_others_from_the_earlier_summary(tmp_path):
+    from lerobot_scvla.pipeline.stages.evaluate import EvaluateStageConfig
+
+    ctx = RunContext(tmp_path)
+    assert ctx.load_earlier_results(skip=["evaluate"]) == []  # no earlier run
+    (tmp_path / "summary.json").write_text(json.dumps({"build": {"seed": 0}, "evaluate": {"old": 1}}))
+    assert ctx.load_earlier_results(skip=["evaluate"]) == ["build"]
+    assert ctx.results == {"build": {"seed": 0}}
+    (tmp_path / "summary.json").write_text("{")
+    with pytest.raises(ValueError, match="summary.json is not readable JSON"):
+        RunContext(tmp_path).load_earlier_results(skip=[])
+    assert EvaluateStageConfig(task="unseen").task == "unseen"
+    with pytest.raises(ValueError, match="Unknown category 'Fridge'"):
+        EvaluateStageConfig(task="Fridge")
+    with pytest.raises(ValueError, match="scenes_per_category=-1"):
+        EvaluateStageConfig(scenes_per_category=-1)
+
+
 @pytest.mark.slow
 def test_demo_runs_its_stages(tmp_path, render_device):
     from lerobot_scvla.sim.objects import PROCEDURAL_CATEGORIES
@@ -133,6 +151,23 @@ def test_demo_runs_its_stages(tmp_path, render_device):
     rrd = Path(summary["visualize"]["rrd"])
     assert rrd.stat().st_size > 10_000 and Path(summary["visualize"]["png"]).is_file()
     assert f"rerun {rrd}" in out.stdout
+
+    # The evaluate stage alone, on a category no policy was trained on: it reuses the run's checkpoints.
+    again = subprocess.run(
+        [venv_command("scvla-demo"), f"--output_dir={tmp_path}", "--stages=[evaluate]",
+         "--evaluate.task=Microwave", "--evaluate.scenes_per_category=1", "--evaluate.max_corrections=0",
+         f"--evaluate.results_file={tmp_path / 'unseen.json'}"],
+        capture_output=True, text=True, timeout=900,
+    )  # fmt: skip
+    assert again.returncode == 0, again.stdout[-3000:] + again.stderr[-3000:]
+    assert "using the earlier run's doctor, render, oracle, build, train, experts" in again.stdout
+    unseen = ResultsFile.load(tmp_path / "unseen.json")
+    assert unseen.scenes["categories"] == ["Microwave"] and unseen.scenes["episodes"] == 1
+    assert "categories no policy was trained on" in unseen.scenes["description"]
+    assert [r.name for r in unseen.runs] == ["constant pose", "ACT (LeRobot)", "Experts (scvla_experts)",
+                                             "SC-VLA fast"]  # fmt: skip
+    after = json.loads((tmp_path / "summary.json").read_text())
+    assert set(after) == set(STAGES) and after["build"] == summary["build"]
 
 
 PARTNET_DEV = Path(__file__).resolve().parents[2] / "shared" / "partnet_dev"
