@@ -6,6 +6,10 @@ A document marks a generated table with two comments; everything between them is
     | row | settings | success | ... |
     <!-- /results-table -->
 
+A marker naming several files (``<!-- results-table: a.json b.json -->``) compares runs of the same rows on
+the same scenes (another thread count, machine or commit): each row's success in each file, and how many
+episodes came out differently from the first file's.
+
 ``scvla-results-tables`` (or ``make tables``) rewrites every marked table of the README and ``docs/*.md`` from
 its file; ``scvla-results-tables --check`` only reports the tables that differ (a test runs it), so a table
 edited by hand or a results file changed without regenerating fails.
@@ -21,7 +25,7 @@ from pathlib import Path
 from lerobot_scvla.results_file import ResultsFile, RunResult, paired_difference
 
 MARKER = re.compile(
-    r"(<!-- results-table: (?P<path>[^ >]+) -->\n)(?P<body>.*?)(<!-- /results-table -->)", re.S
+    r"(<!-- results-table: (?P<path>[^ >]+(?: [^ >]+)*) -->\n)(?P<body>.*?)(<!-- /results-table -->)", re.S
 )
 SETTING_ORDER = ("policy", "attempts", "correction", "experts", "expert_selection", "note")
 
@@ -81,6 +85,58 @@ def _per_category_table(results: ResultsFile, reference: RunResult | None, vs: s
     return _with_footer(lines, results)
 
 
+def _run_label(results: ResultsFile) -> str:
+    threads = results.environment.get("torch_threads", "?")
+    return f"`{results.commit[:7]}`, {threads} thread{'s' if threads != '1' else ''}, {results.created[:10]}"
+
+
+def _outcomes(run: RunResult) -> dict[tuple[str, int], tuple[bool, int]]:
+    return {(e.category, e.scene_index): (e.success, e.attempts) for e in run.episodes}
+
+
+def render_runs_comparison(files: Sequence[ResultsFile]) -> str:
+    """The same rows of several results files side by side: success, and episodes that differ from the first.
+
+    Raises:
+        ValueError: if the files do not evaluate the same scenes.
+    """
+    first = files[0]
+    for other in files[1:]:
+        if (other.scenes.get("categories"), other.scenes.get("episodes")) != (
+            first.scenes.get("categories"),
+            first.scenes.get("episodes"),
+        ):
+            raise ValueError(
+                "The compared results files evaluate different scenes; compare files of one scene set."
+            )
+    names = list(dict.fromkeys(run.name for f in files for run in f.runs))
+    labels = [_run_label(f) for f in files]
+    head = " | ".join(labels) + "".join(f" | differs, {lab}" for lab in labels[1:])
+    lines = [f"| row | {head} |", "|---|" + "---|" * (2 * len(files) - 1)]
+    for name in names:
+        runs = [next((r for r in f.runs if r.name == name), None) for f in files]
+        cells = [f"{r.success:.1%}" if r is not None else "—" for r in runs]
+        base = runs[0]
+        for r in runs[1:]:
+            if base is None or r is None or not base.episodes or not r.episodes:
+                cells.append("—")
+                continue
+            a, b = _outcomes(base), _outcomes(r)
+            moved = sum(a[k][0] != b.get(k, (None,))[0] for k in a)
+            same = all(a[k] == b.get(k) for k in a)
+            cells.append(
+                "identical" if same else f"{moved} of {len(a)} episodes" if moved else "attempts only"
+            )
+        lines.append("| " + " | ".join([name, *cells]) + " |")
+    scenes = first.scenes
+    footer = (
+        f"{scenes.get('episodes', '?')} episodes per row: {scenes.get('description', '')}. Commands: "
+        + "; ".join(f"`{' '.join(f.command)}` ({f.environment.get('platform', '?')})" for f in files)
+        + "."
+    )
+    return "\n".join([*lines, "", footer]) + "\n"
+
+
 def render_file(path: Path) -> str:
     """The table of one results file: an evaluation's rows, a keyframe evaluation's or a CPL comparison's."""
     import json
@@ -105,7 +161,11 @@ def update_document(path: str | Path, root: str | Path | None = None) -> tuple[s
     changed: list[str] = []
 
     def replace(m: re.Match[str]) -> str:
-        table = render_file(root / m.group("path"))
+        paths = m.group("path").split()
+        if len(paths) > 1:
+            table = render_runs_comparison([ResultsFile.load(root / p) for p in paths])
+        else:
+            table = render_file(root / paths[0])
         if table != m.group("body"):
             changed.append(m.group("path"))
         return m.group(1) + table + m.group(4)
@@ -141,4 +201,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     return 0
 
 
-__all__ = ["MARKER", "documents", "main", "render_file", "render_table", "update_document"]
+__all__ = [
+    "MARKER",
+    "documents",
+    "main",
+    "render_file",
+    "render_runs_comparison",
+    "render_table",
+    "update_document",
+]

@@ -94,6 +94,31 @@ def test_documents_regenerate_and_check(tmp_path, capsys):
     assert update_document(tmp_path / "README.md", tmp_path)[1] == []
 
 
+def test_a_marker_with_several_files_compares_their_runs(tmp_path):
+    (tmp_path / "docs" / "results").mkdir(parents=True)
+    one = _file([_run("a", [True, False, True, False]), _run("b", [True, True, False, False])])
+    one.environment = {"torch_threads": "2"}
+    two = _file([_run("a", [True, False, True, False]), _run("b", [False, True, False, False], attempts=2)])
+    two.environment, two.commit = {"torch_threads": "1"}, "def"
+    one.save(tmp_path / "docs" / "results" / "one.json")
+    two.save(tmp_path / "docs" / "results" / "two.json")
+    marked = "<!-- results-table: docs/results/one.json docs/results/two.json -->\n<!-- /results-table -->\n"
+    (tmp_path / "README.md").write_text(marked)
+    assert main(["--root", str(tmp_path)]) == 0
+    text = (tmp_path / "README.md").read_text()
+    assert (
+        "| row | `abc`, 2 threads, 2026-12-18 | `def`, 1 thread, 2026-12-18 | differs, `def`, 1 thread"
+        in text
+    )
+    assert "| a | 50.0% | 50.0% | identical |" in text
+    assert "| b | 50.0% | 25.0% | 1 of 4 episodes |" in text
+    other = _file([_run("a", [True, False])])
+    other.scenes = {"episodes": 2, "description": "2 Box scenes"}
+    other.save(tmp_path / "docs" / "results" / "two.json")
+    with pytest.raises(ValueError, match="evaluate different scenes"):
+        main(["--root", str(tmp_path)])
+
+
 def test_the_repository_tables_match_their_results_files():
     """The README's and the docs' generated tables are what their committed results files say."""
     assert main(["--root", str(REPO), "--check"]) == 0
