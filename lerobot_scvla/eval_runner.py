@@ -203,7 +203,10 @@ def run_lerobot_eval(
     ) if env_log.is_file() else 0  # fmt: skip
     result = EvalResult(name, cmd, output_dir, env_log, per_category, episodes, success, attempts, seconds)
     if policy_log:
+        from lerobot_scvla.correction_figures import correction_figures
+
         result.extra.update(policy_log_figures(policy_log_path))
+        result.extra["corrections"] = correction_figures(policy_log_path, env_log)
         result.extra["policy_log"] = str(policy_log_path)
     return result
 

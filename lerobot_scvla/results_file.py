@@ -31,6 +31,14 @@ from lerobot_scvla.dataset_io import write_json_atomic
 from lerobot_scvla.rollout_log import env_episodes, read_records
 
 RESULTS_VERSION = 1
+LOG_FIGURES = (
+    "detection_after_failures",
+    "expert_calls_per_episode_by_expert",
+    "ms_per_decision",
+    "corrections",
+    "first_corrections_vs_candidate",
+)
+"""The figures of an evaluation's summary (``EvalResult.extra``) that a row of a results file keeps."""
 
 
 @dataclass
@@ -58,6 +66,8 @@ class RunResult:
         expert_calls_per_episode: expert queries per episode (``None`` when the policy logged none).
         seconds: wall time of the run.
         episodes: the per-episode outcomes (from the env's rollout log).
+        figures: the row's other figures read from its rollout logs (:data:`LOG_FIGURES`: detection after
+            failures, expert calls by expert, time per decision, what the corrections were).
     """
 
     name: str
@@ -69,6 +79,7 @@ class RunResult:
     expert_calls_per_episode: float | None = None
     seconds: float = 0.0
     episodes: list[EpisodeOutcome] = field(default_factory=list)
+    figures: dict[str, Any] = field(default_factory=dict)
 
 
 @dataclass
@@ -217,6 +228,7 @@ def run_result(
         expert_calls_per_episode=summary.get("expert_calls_per_episode"),
         seconds=float(summary.get("seconds", 0.0)),
         episodes=episodes_from_env_log(env_log),
+        figures={k: summary[k] for k in LOG_FIGURES if k in summary},
     )
 
 

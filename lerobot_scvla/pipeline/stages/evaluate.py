@@ -127,6 +127,7 @@ def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
                   f"{result.extra['detection_after_failures']}; "
                   f"ms per decision: {result.extra['ms_per_decision']}")  # fmt: skip
         results.append(result)
+    _pair_first_corrections(rows, results)
     table = format_table(results)
     (here / "table.txt").write_text(table + "\n")
     echo(table)
@@ -138,6 +139,20 @@ def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
         out["fast_slow_policy_log"] = slow[0].extra["policy_log"]
         out["image_size"] = size
     return out
+
+
+def _pair_first_corrections(rows: list[EvalRow], results: list[Any]) -> None:
+    """Puts, in the first model-correction row, its first corrections paired with the candidate row's."""
+    from lerobot_scvla.correction_figures import paired_first_corrections
+
+    by_mode = {}
+    for row, result in zip(rows, results, strict=True):
+        by_mode.setdefault(row.settings.get("correction"), result)
+    model, candidate = by_mode.get("model"), by_mode.get("candidate")
+    if model is not None and candidate is not None:
+        pairs = paired_first_corrections(model.env_log, candidate.env_log)
+        model.extra["first_corrections_vs_candidate"] = pairs
+        print(f"  first corrections, model vs candidate as it is, on the same scenes: {pairs}")
 
 
 def _categories(cfg: EvaluateStageConfig, build: dict[str, Any], ctx: RunContext) -> list[str]:
