@@ -22,24 +22,12 @@ from typing import Any
 
 import numpy as np
 
-from lerobot_scvla.rollout_log import EnvAttemptRecord, PolicyAttemptRecord, read_records
+from lerobot_scvla.rollout_log import EnvAttemptRecord, policy_episodes, read_records
 
 SAME_POINT = 0.05
 """Contact points this close (scene units, camera frame) count as the same point: about one answer bin."""
 
 CORRECTION = "correction"
-
-
-def _episodes(policy_log: Path) -> list[list[PolicyAttemptRecord]]:
-    """The policy records grouped by episode (a new episode starts at attempt 0)."""
-    episodes: list[list[PolicyAttemptRecord]] = []
-    for r in read_records(policy_log):
-        if not isinstance(r, PolicyAttemptRecord):
-            continue
-        if r.attempt == 0 or not episodes:
-            episodes.append([])
-        episodes[-1].append(r)
-    return episodes
 
 
 def _env_outcomes(env_log: Path) -> dict[tuple[str, int, int], bool]:
@@ -55,7 +43,7 @@ def correction_records(policy_log: str | Path, env_log: str | Path) -> list[dict
     """A row per correction attempt: scene, attempt, distances to the failed point and candidates, success."""
     outcomes = _env_outcomes(Path(env_log))
     rows = []
-    for episode in _episodes(Path(policy_log)):
+    for episode in policy_episodes(read_records(policy_log)):
         if not episode or len(episode[0].pose) < 3:
             continue
         failed = np.asarray(episode[0].pose[:3], dtype=np.float64)

@@ -178,17 +178,27 @@ def join_records(records: Iterable[Record]) -> list[JoinedAttempt]:
     return [JoinedAttempt(k[0], k[1], env.get(k), pol.get(k)) for k in keys]
 
 
+def _episodes(records: Iterable[Record], kind: type) -> list[list[Any]]:
+    """The records of type ``kind`` grouped into episodes, in log order (see :func:`env_episodes`)."""
+    episodes: list[list[Any]] = []
+    for rec in records:
+        if not isinstance(rec, kind):
+            continue
+        if rec.attempt == 0 or not episodes:
+            episodes.append([])
+        episodes[-1].append(rec)
+    return episodes
+
+
 def env_episodes(records: Iterable[Record]) -> list[list[EnvAttemptRecord]]:
     """The env records of a log grouped into episodes, in log order.
 
     Attempt 0 starts an episode; a first record of a later attempt (a log that begins mid-episode) starts
     one too. Policy records are ignored.
     """
-    episodes: list[list[EnvAttemptRecord]] = []
-    for rec in records:
-        if not isinstance(rec, EnvAttemptRecord):
-            continue
-        if rec.attempt == 0 or not episodes:
-            episodes.append([])
-        episodes[-1].append(rec)
-    return episodes
+    return _episodes(records, EnvAttemptRecord)
+
+
+def policy_episodes(records: Iterable[Record]) -> list[list[PolicyAttemptRecord]]:
+    """The policy records of a log grouped into episodes, as :func:`env_episodes` groups the env's."""
+    return _episodes(records, PolicyAttemptRecord)
