@@ -126,6 +126,12 @@ def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
                   f"{result.extra['expert_calls_per_episode_by_expert']}; detection after failures: "
                   f"{result.extra['detection_after_failures']}; "
                   f"ms per decision: {result.extra['ms_per_decision']}")  # fmt: skip
+            corrections = result.extra.get("corrections", {})
+            if corrections.get("tried"):
+                print(f"    corrections: {corrections['tried']} tried, {corrections['succeeded']} succeeded; "
+                      f"contact point a candidate's in {corrections['point_is_a_candidate']:.0%}, nearer the "
+                      f"failed pose than every candidate in "
+                      f"{corrections['point_nearer_the_failed_than_every_candidate']:.0%}")  # fmt: skip
         results.append(result)
     _pair_first_corrections(rows, results)
     table = format_table(results)
