@@ -11,7 +11,6 @@ Features an SC-VLA dataset carries beyond the schema are shown the generic way t
 
 from __future__ import annotations
 
-import json
 import logging
 from collections.abc import Mapping
 from pathlib import Path
@@ -22,6 +21,7 @@ import rerun as rr
 from numpy.typing import NDArray
 
 from lerobot_scvla import keys, schema
+from lerobot_scvla.build_info import read_build_info
 from lerobot_scvla.categories import ALL_CATEGORIES
 from lerobot_scvla.scenes import PROCEDURAL, SPLITS, SceneKey
 from lerobot_scvla.schema import CandidateSource, FailureCause
@@ -120,37 +120,38 @@ def regenerate_affordance(
     return affordance_mask(spec), f"affordance regenerated from scene {key}"
 
 
+def _build_params(root: str | Path | None) -> dict[str, Any]:
+    """The generation parameters in a dataset's build record (``{}`` when it has none or it is unreadable).
+
+    The record is read with :func:`~lerobot_scvla.build_info.read_build_info`.
+    """
+    if root is None:
+        return {}
+    try:
+        info = read_build_info(root)
+    except (OSError, ValueError):
+        return {}
+    params = info.get("params") if isinstance(info, dict) else None
+    return params if isinstance(params, dict) else {}
+
+
 def build_assets(root: str | Path | None) -> str:
     """The ``--assets`` a dataset was built with, from ``meta/scvla_build.json`` (default ``procedural``)."""
-    if root is None:
-        return PROCEDURAL
-    try:
-        assets = json.loads((Path(root) / "meta" / "scvla_build.json").read_text())["params"]["assets"]
-    except (OSError, KeyError, TypeError, ValueError):
-        return PROCEDURAL
+    assets = _build_params(root).get("assets")
     return str(assets) if assets and (assets == PROCEDURAL or Path(assets).is_dir()) else PROCEDURAL
 
 
 def build_split_file(root: str | Path | None) -> str:
     """The ``--split_file`` a dataset was built with, from ``meta/scvla_build.json`` (default: none)."""
-    if root is None:
-        return ""
-    try:
-        params = json.loads((Path(root) / "meta" / "scvla_build.json").read_text())["params"]
-        split_file = params["split_file"]
-    except (OSError, KeyError, TypeError, ValueError):
-        return ""
+    split_file = _build_params(root).get("split_file")
     return str(split_file) if split_file and Path(split_file).is_file() else ""
 
 
 def build_seed(root: str | Path | None) -> int | None:
     """The scene seed a dataset was built with, from ``meta/scvla_build.json`` when the builder wrote it."""
-    if root is None:
-        return None
-    path = Path(root) / "meta" / "scvla_build.json"
     try:
-        return int(json.loads(path.read_text())["params"]["seed"])
-    except (OSError, KeyError, TypeError, ValueError):
+        return int(_build_params(root)["seed"])
+    except (KeyError, TypeError, ValueError):
         return None
 
 
