@@ -22,12 +22,10 @@ from typing import Any
 
 import numpy as np
 
-from lerobot_scvla.rollout_log import EnvAttemptRecord, policy_episodes, read_records
+from lerobot_scvla.rollout_log import CORRECTION, EnvAttemptRecord, policy_episodes, read_records
 
 SAME_POINT = 0.05
 """Contact points this close (scene units, camera frame) count as the same point: about one answer bin."""
-
-CORRECTION = "correction"
 
 
 def _env_outcomes(env_log: Path) -> dict[tuple[str, int, int], bool]:

@@ -22,6 +22,9 @@ System = Literal["fast", "slow", "fast_resample", "fast_then_experts", "stop", "
 DETECTED_SUCCESS = "detected success"
 """A policy record's decision when its detector judged the task done (and it sent the stop action)."""
 
+CORRECTION = "correction"
+"""A slow-system correction's decision is ``f"{CORRECTION} {k}"`` (its k-th correction of the episode)."""
+
 
 @dataclass
 class EnvAttemptRecord:

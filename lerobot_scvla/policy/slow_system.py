@@ -39,7 +39,7 @@ from lerobot_scvla.experts.base import Expert, ExpertFeedback
 from lerobot_scvla.policy.configuration_blocks import FAST_RESAMPLE, FAST_THEN_EXPERTS, SLOW_SYSTEMS
 from lerobot_scvla.policy.decoding import DecodeResult
 from lerobot_scvla.policy.text import pose_text, prompts
-from lerobot_scvla.rollout_log import DETECTED_SUCCESS, ExpertCall
+from lerobot_scvla.rollout_log import CORRECTION, DETECTED_SUCCESS, ExpertCall
 from lerobot_scvla.schema import ANSWERED_CAUSES, FailureCause
 
 if TYPE_CHECKING:
@@ -281,7 +281,7 @@ class SelfCorrection(SlowSystem):
         candidate = state.feedback.poses[state.corrections]
         pose = self.correct(obs, state.failed_pose, state.cause, candidate)  # type: ignore[arg-type]
         state.corrections += 1
-        return SlowDecision(np.asarray(pose, np.float64), f"correction {state.corrections}")
+        return SlowDecision(np.asarray(pose, np.float64), f"{CORRECTION} {state.corrections}")
 
 
 class ModelSlowSystem(SelfCorrection):
