@@ -257,15 +257,18 @@ def _write_results(
     trained = set(build["categories"])
     kind = "held-out test shapes" if set(categories) <= trained else "test scenes"
     unseen = [c for c in categories if c not in trained]
+    note = ""
+    if len(unseen) == len(categories):
+        note = " (categories no policy was trained on)"
+    elif unseen:
+        note = f" (not trained on: {', '.join(unseen)})"
     scenes = {
         "categories": categories,
         "split": "test",
         "seed": build["seed"],
         "episodes_per_category": n,
         "episodes": n * len(categories),
-        "description": f"{n} {kind} of each of {', '.join(categories)}"
-        + (f" (not trained on: {', '.join(unseen)})" if unseen and len(unseen) < len(categories) else "")
-        + (" (categories no policy was trained on)" if unseen and len(unseen) == len(categories) else ""),
+        "description": f"{n} {kind} of each of {', '.join(categories)}{note}",
     }
     runs = [
         run_result(r.name, row.settings, r.summary(), r.env_log) for row, r in zip(rows, results, strict=True)
