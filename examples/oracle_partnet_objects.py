@@ -23,8 +23,7 @@ from typing import Any
 
 from lerobot_scvla.categories import ALL_CATEGORIES
 from lerobot_scvla.results_file import provenance
-from lerobot_scvla.scenes import SceneKey
-from lerobot_scvla.sim.oracle import oracle_pose
+from lerobot_scvla.sim.oracle import oracle_success
 from lerobot_scvla.sim.partnet import PartNetError, PartNetWarning, load_partnet_object
 from lerobot_scvla.sim.world import get_world
 
@@ -47,12 +46,9 @@ def oracle_on_object(folder: Path, scenes: int, seed: int = 0) -> dict[str, Any]
         return {"model_id": folder.name, "category": category, "status": "rejected", "reason": str(exc)}
     world = get_world(render=False)
     with tempfile.TemporaryDirectory() as tmp:
-        only = Path(tmp) / folder.name
-        only.symlink_to(folder.resolve())
-        wins = 0
-        for i in range(scenes):
-            spec = world.load(SceneKey(obj.category, "test", seed, i), assets=tmp)
-            wins += bool(world.execute(oracle_pose(spec)).success)
+        (Path(tmp) / folder.name).symlink_to(folder.resolve())
+        per_category = oracle_success(world, [obj.category], scenes, "test", seed, assets=tmp)
+    wins = round(per_category[obj.category][1] * scenes)
     return {
         "model_id": folder.name,
         "category": obj.category,
