@@ -47,6 +47,9 @@ class TinyBackboneConfig:
         lm_intermediate_size: MLP width.
         lm_dropout: attention dropout.
         max_seq_len: longest sequence (image tokens + prompt + answer) the language model accepts.
+        copy_head: a pointer head over the prompt's pose bins mixed into the answer's next-token
+            distribution (pointer-generator), so a correction can copy the expert's values
+            (:mod:`lerobot_scvla.policy.backbones.copy_head`).
     """
 
     vision_pretrained: bool = True
@@ -61,6 +64,7 @@ class TinyBackboneConfig:
     lm_intermediate_size: int = 512
     lm_dropout: float = 0.0
     max_seq_len: int = 512
+    copy_head: bool = True
 
     def __post_init__(self) -> None:
         if self.image_grid < 1 or self.lm_layers < 1 or self.lm_hidden_size % self.lm_heads:

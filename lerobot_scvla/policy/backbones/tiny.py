@@ -10,6 +10,8 @@
 * Language model: a small Llama built from a ``transformers`` config (no pretrained LM is available
   offline, so it is trained fully), with the policy's own LoRA adapters on its attention projections
   (:mod:`lerobot_scvla.policy.lora`).
+* Copy head (``copy_head``): a pointer over the prompt's pose bins mixed into the next-token distribution
+  (:mod:`.copy_head`), so a correction can take the expert's values and predict the rest.
 * Tokenizer: :class:`~lerobot_scvla.policy.tokenizer.WordTokenizer`.
 
 Sequence of one prompt: ``<bos> (<image> image tokens)* prompt tokens <answer> answer tokens <eos>``.
@@ -25,9 +27,10 @@ import torch
 from torch import nn
 
 from lerobot_scvla.policy.backbones.base import ImageList, VLMBackbone
+from lerobot_scvla.policy.backbones.copy_head import PromptCopyHead
 from lerobot_scvla.policy.backbones.efficientnet import Lite0Encoder
 from lerobot_scvla.policy.lora import inject_lora, lora_parameters
-from lerobot_scvla.policy.text import prompts
+from lerobot_scvla.policy.text import pose_text, prompts
 from lerobot_scvla.policy.tokenizer import WordTokenizer
 
 if TYPE_CHECKING:
@@ -77,22 +80,39 @@ def build_language_model(config: SCVLAConfig, vocab_size: int, tokenizer: WordTo
     return LlamaForCausalLM(lm_config)
 
 
+def _bin_token_ids(tokenizer: WordTokenizer) -> list[int]:
+    """The pose bins' single tokens (the copy head's copyable ids)."""
+    ids = [tokenizer.encode(str(b)) for b in range(pose_text.BIN_MIN, pose_text.BIN_MAX + 1)]
+    if any(len(i) != 1 for i in ids):
+        raise ValueError("--policy.tiny.copy_head needs a tokenizer with one token per pose bin.")
+    return [i[0] for i in ids]
+
+
 class _TinySession:
     """A Llama KV cache primed with a prompt."""
 
-    def __init__(self, backbone: TinyBackbone, prefix: torch.Tensor):
+    def __init__(self, backbone: TinyBackbone, prefix: torch.Tensor, prompt_ids: Sequence[int]):
         from transformers import DynamicCache
 
         self._backbone = backbone
         self.cache = DynamicCache()
         self.length = prefix.shape[0]
-        self.logits = self._run(prefix[None])
+        self._prompt_hidden: torch.Tensor | None = None
+        self._prompt_ids = torch.as_tensor(list(prompt_ids), dtype=torch.long, device=backbone.device)
+        self.logits = self._run(prefix[None], prompt_tokens=len(prompt_ids))
 
-    def _run(self, embeds: torch.Tensor) -> torch.Tensor:
-        out = self._backbone.lm(
-            inputs_embeds=embeds, past_key_values=self.cache, use_cache=True, logits_to_keep=1
-        )
-        return out.logits[0, -1]
+    def _run(self, embeds: torch.Tensor, prompt_tokens: int = 0) -> torch.Tensor:
+        hidden = self._backbone.lm.model(
+            inputs_embeds=embeds, past_key_values=self.cache, use_cache=True
+        ).last_hidden_state
+        if prompt_tokens:  # the prefix ends with the prompt's tokens and <answer>
+            self._prompt_hidden = hidden[:, -1 - prompt_tokens : -1]
+        last = hidden[:, -1:]
+        logits = self._backbone.lm.lm_head(last)
+        head = self._backbone.copy_head
+        if head is not None and self._prompt_hidden is not None:
+            logits = head(logits, last, self._prompt_hidden, self._prompt_ids[None])
+        return logits[0, -1]
 
     def feed(self, ids: Sequence[int]) -> torch.Tensor:
         ids_t = torch.as_tensor(list(ids), dtype=torch.long, device=self._backbone.device)
@@ -148,6 +168,9 @@ class TinyBackbone(VLMBackbone):
                 config.adapters.dropout,
             )
         self.max_seq_len = config.tiny.max_seq_len
+        self.copy_head: PromptCopyHead | None = None
+        if config.tiny.copy_head:
+            self.copy_head = PromptCopyHead(width, self.tokenizer.vocab_size, _bin_token_ids(self.tokenizer))
 
     @property
     def device(self) -> torch.device:
@@ -239,12 +262,25 @@ class TinyBackbone(VLMBackbone):
         for i, (start, ans) in enumerate(zip(starts, answer_ids, strict=True)):
             index[i, : len(ans)] = torch.arange(start, start + len(ans), device=self.device)
         picked = hidden.gather(1, index[..., None].expand(-1, -1, hidden.shape[-1]))
-        return self.lm.lm_head(picked)
+        logits = self.lm.lm_head(picked)
+        if self.copy_head is None:
+            return logits
+        # The prompt's tokens sit just before each prefix's <answer> token (at ``start``).
+        span = max(len(ids) for ids in prompt_ids)
+        where = torch.zeros(len(seqs), span, dtype=torch.long, device=self.device)
+        tokens = torch.full((len(seqs), span), -1, dtype=torch.long, device=self.device)
+        for i, (start, ids) in enumerate(zip(starts, prompt_ids, strict=True)):
+            n = len(ids)
+            if n:
+                where[i, :n] = torch.arange(start - n, start, device=self.device)
+                tokens[i, :n] = torch.as_tensor(list(ids), dtype=torch.long, device=self.device)
+        prompt_hidden = hidden.gather(1, where[..., None].expand(-1, -1, hidden.shape[-1]))
+        return self.copy_head(logits, picked, prompt_hidden, tokens)
 
     @override
     def start_session(self, images: ImageList, prompt_ids: Sequence[int]) -> _TinySession:
         prefix = self.prefix_embeddings([images], [prompt_ids])[0]
-        return _TinySession(self, prefix)
+        return _TinySession(self, prefix, prompt_ids)
 
     @override
     def parameter_groups(self) -> dict[str, list[nn.Parameter]]:
@@ -258,7 +294,10 @@ class TinyBackbone(VLMBackbone):
                 self.image_positions,
                 self.image_roles,
             ],
-            "language_model": [p for p in self.lm.parameters() if id(p) not in adapter_ids],
+            "language_model": [
+                *(p for p in self.lm.parameters() if id(p) not in adapter_ids),
+                *(self.copy_head.parameters() if self.copy_head is not None else ()),
+            ],
             "adapters": adapters,
         }
 
