@@ -10,6 +10,10 @@ file to its block.
   ``config.json`` with draccus before any SC-VLA code runs, and draccus refuses a custom decoder on a policy
   type, so for them the checkpoint is migrated once on disk: ``scvla-migrate-config <checkpoint folder>``
   (:func:`migrate_checkpoint`; the old file is kept as ``config.flat.json``).
+
+Fields added later whose default changes the weights (:data:`ADDED_FIELDS`, e.g. ``tiny.copy_head``) get, in a
+file saved before them, the value that matches its weights; the same two paths apply
+(:func:`migrate_config`).
 """
 
 from __future__ import annotations
@@ -90,6 +94,10 @@ FLAT_TO_NESTED: dict[str, tuple[str, str]] = {
 }
 """Flat field of the old config -> (block, field) of the nested one."""
 
+ADDED_FIELDS: dict[tuple[str, str], Any] = {("tiny", "copy_head"): False}
+"""(block, field) -> the value a config saved before the field existed had in effect. Each of these fields
+adds weights when on, so an older checkpoint only loads with it off."""
+
 LORA_TARGET_KEYS = ("lora_targets", "hf_lora_targets")
 """The old config's two adapter target lists; the nested one keeps the list of the backbone it used."""
 
@@ -124,13 +132,35 @@ def migrate_flat_config(raw: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
+def _missing_added_fields(raw: dict[str, Any]) -> list[tuple[str, str]]:
+    """The :data:`ADDED_FIELDS` a saved tiny-backbone config lacks (``[]`` for other backbones)."""
+    if raw.get("backbone", TINY) != TINY:
+        return []
+    nested = migrate_flat_config(raw) if is_flat_config(raw) else raw
+    return [(b, f) for b, f in ADDED_FIELDS if f not in (nested.get(b) or {})]
+
+
+def needs_migration(raw: dict[str, Any]) -> bool:
+    """Whether a saved config dict is flat or lacks a field of :data:`ADDED_FIELDS`."""
+    return is_flat_config(raw) or bool(_missing_added_fields(raw))
+
+
+def migrate_config(raw: dict[str, Any]) -> dict[str, Any]:
+    """:func:`migrate_flat_config`, then each missing :data:`ADDED_FIELDS` entry at its old value."""
+    missing = _missing_added_fields(raw)
+    out = migrate_flat_config(raw)
+    for block, name in missing:
+        out = {**out, block: {**(out.get(block) or {}), name: ADDED_FIELDS[(block, name)]}}
+    return out
+
+
 def is_flat_config(raw: dict[str, Any]) -> bool:
     """Whether a config dict has any field of the flat 0.1 layout."""
     return any(k in FLAT_TO_NESTED or k in LORA_TARGET_KEYS for k in raw)
 
 
 def migrate_checkpoint(folder: str | Path) -> bool:
-    """Rewrites a checkpoint's ``config.json`` (and ``train_config.json``'s policy) in the nested layout.
+    """Rewrites a checkpoint's ``config.json`` (and ``train_config.json``'s policy) in the current layout.
 
     Args:
         folder: a ``pretrained_model`` folder (or one holding ``config.json``).
@@ -147,18 +177,18 @@ def migrate_checkpoint(folder: str | Path) -> bool:
         raise FileNotFoundError(f"{config_file} does not exist: pass a checkpoint's pretrained_model folder.")
     raw = json.loads(config_file.read_text())
     changed = False
-    if is_flat_config(raw):
-        backup = folder / "config.flat.json"
+    if needs_migration(raw):
+        backup = folder / ("config.flat.json" if is_flat_config(raw) else "config.orig.json")
         if not backup.exists():
             shutil.copy2(config_file, backup)
-        write_json_atomic(config_file, migrate_flat_config(raw))
+        write_json_atomic(config_file, migrate_config(raw))
         changed = True
     train_file = folder / "train_config.json"
     if train_file.is_file():
         train = json.loads(train_file.read_text())
         policy = train.get("policy")
-        if isinstance(policy, dict) and is_flat_config(policy):
-            train["policy"] = migrate_flat_config(policy)
+        if isinstance(policy, dict) and needs_migration(policy):
+            train["policy"] = migrate_config(policy)
             write_json_atomic(train_file, train)
             changed = True
     return changed
@@ -168,9 +198,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     """``scvla-migrate-config FOLDER...``: migrates checkpoints of lerobot_scvla 0.1 in place."""
     parser = argparse.ArgumentParser(
         prog="scvla-migrate-config",
-        description="Rewrite the config.json of SC-VLA checkpoints saved by lerobot_scvla 0.1 (flat fields) "
-        "in the nested layout, so that lerobot-eval / lerobot-train --policy.path load them. The old file "
-        "is kept as config.flat.json.",
+        description="Rewrite the config.json of older SC-VLA checkpoints (the flat fields of lerobot_scvla "
+        "0.1, or fields added since) in the current layout, so that lerobot-eval / lerobot-train "
+        "--policy.path load them. The old file is kept as config.flat.json (or config.orig.json).",
     )
     parser.add_argument("folders", nargs="+", help="checkpoint pretrained_model folders")
     args = parser.parse_args(argv)
@@ -181,10 +211,13 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 __all__ = [
+    "ADDED_FIELDS",
     "FLAT_TO_NESTED",
     "LORA_TARGET_KEYS",
     "is_flat_config",
     "main",
     "migrate_checkpoint",
+    "migrate_config",
     "migrate_flat_config",
+    "needs_migration",
 ]

@@ -17,7 +17,7 @@ from lerobot_scvla.camera import DEFAULT_IMAGE_SIZE
 from lerobot_scvla.config_mixins import OneFrameOnePose
 from lerobot_scvla.experts.configuration_experts import ExpertsConfig
 from lerobot_scvla.policy import processor_steps  # noqa: F401  (registers the processor steps by name)
-from lerobot_scvla.policy.config_migration import is_flat_config, migrate_flat_config
+from lerobot_scvla.policy.config_migration import migrate_config, needs_migration
 from lerobot_scvla.policy.configuration_blocks import (
     AblationsConfig,
     AdaptersConfig,
@@ -113,13 +113,17 @@ class SCVLAConfig(OneFrameOnePose, PreTrainedConfig):
 
     @classmethod
     def from_pretrained(cls, pretrained_name_or_path: str | Path, **kwargs: Any) -> SCVLAConfig:  # type: ignore[override]
-        """LeRobot's loading of ``config.json``; a file in the flat 0.1 layout is migrated first."""
+        """LeRobot's loading of ``config.json``; an older file is migrated first.
+
+        Older means the flat 0.1 layout or a file saved before a field of ``ADDED_FIELDS``
+        (:func:`~lerobot_scvla.policy.config_migration.migrate_config`).
+        """
         source = _config_file(pretrained_name_or_path, kwargs)
         raw = json.loads(source.read_text()) if source is not None else {}
-        if not is_flat_config(raw):
+        if not needs_migration(raw):
             return PreTrainedConfig.from_pretrained(pretrained_name_or_path, **kwargs)  # type: ignore[return-value]
         with tempfile.TemporaryDirectory() as tmp:
-            (Path(tmp) / CONFIG_NAME).write_text(json.dumps(migrate_flat_config(raw)))
+            (Path(tmp) / CONFIG_NAME).write_text(json.dumps(migrate_config(raw)))
             hub = {k: v for k, v in kwargs.items() if k == "cli_overrides"}
             return PreTrainedConfig.from_pretrained(tmp, **hub)  # type: ignore[return-value]
 

@@ -213,6 +213,14 @@ class SCVLAPolicy(PreTrainedPolicy):
         )
         rebuilt = {f"backbone.{k}" for k in model.backbone.base_state_keys()}
         missing = [k for k in missing if k not in rebuilt]
+        # Even when LeRobot loads non-strictly (its default): a random copy head would change every answer.
+        if any(k.startswith("backbone.copy_head.") for k in missing):
+            raise RuntimeError(
+                f"{model_file} was saved without the copy head (before --policy.tiny.copy_head existed, or "
+                "with it off), but the config turns it on. Run `scvla-migrate-config <its pretrained_model "
+                "folder>` once (it writes copy_head=false into config.json), or pass "
+                "--policy.tiny.copy_head=false."
+            )
         if strict and (missing or unexpected):
             raise RuntimeError(f"Missing keys {missing}, unexpected keys {unexpected} in {model_file}.")
         log_model_loading_keys(missing, unexpected)

@@ -108,3 +108,61 @@ def test_a_checkpoint_saved_with_the_flat_config_loads(tmp_path):
     want, got = policy.state_dict(), loaded.state_dict()
     assert want.keys() == got.keys()
     assert all(torch.equal(want[k], got[k]) for k in want)
+
+
+def _saved_before_the_copy_head(tmp_path: Path) -> Path:
+    """A nested config.json as saved before ``tiny.copy_head`` existed."""
+    from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
+
+    folder = tmp_path / "ckpt"
+    SCVLAConfig(device="cpu").save_pretrained(folder)
+    raw = json.loads((folder / "config.json").read_text())
+    del raw["tiny"]["copy_head"]
+    (folder / "config.json").write_text(json.dumps(raw))
+    return folder
+
+
+def test_a_config_saved_before_the_copy_head_loads_with_it_off(tmp_path):
+    from lerobot_scvla.policy.config_migration import migrate_config, needs_migration
+    from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
+
+    assert SCVLAConfig(device="cpu").tiny.copy_head  # on for new policies
+    folder = _saved_before_the_copy_head(tmp_path)
+    assert SCVLAConfig.from_pretrained(folder).tiny.copy_head is False
+    flat = _folder_with(tmp_path / "flat", json.loads(LEGACY.read_text()))
+    assert SCVLAConfig.from_pretrained(flat).tiny.copy_head is False
+    saved_on = tmp_path / "on"
+    SCVLAConfig(device="cpu").save_pretrained(saved_on)
+    assert not needs_migration(json.loads((saved_on / "config.json").read_text()))
+    assert SCVLAConfig.from_pretrained(saved_on).tiny.copy_head is True
+    hf = {"backbone": "some/model", "tiny": {"lm_layers": 2}}
+    assert not needs_migration(hf) and migrate_config(hf) == hf  # the field is the tiny backbone's
+
+
+def test_migrate_checkpoint_turns_the_copy_head_off_for_lerobot_clis(tmp_path):
+    from lerobot.configs import PreTrainedConfig
+
+    from lerobot_scvla.policy.config_migration import migrate_checkpoint
+
+    folder = _saved_before_the_copy_head(tmp_path)
+    assert PreTrainedConfig.from_pretrained(folder).tiny.copy_head is True  # draccus: the new default
+    assert migrate_checkpoint(folder) is True
+    assert "copy_head" not in json.loads((folder / "config.orig.json").read_text())["tiny"]
+    assert PreTrainedConfig.from_pretrained(folder).tiny.copy_head is False
+    assert migrate_checkpoint(folder) is False
+
+
+def test_weights_without_the_copy_head_name_the_fix(tmp_path, dataset):
+    import copy
+
+    from lerobot_scvla.policy.modeling_scvla import SCVLAPolicy
+    from tests.policy.conftest import make_small_policy
+
+    policy, _, _ = make_small_policy(dataset, tiny={"copy_head": False})
+    policy.save_pretrained(tmp_path)
+    on = copy.deepcopy(policy.config)
+    on.tiny.copy_head = True
+    with pytest.raises(RuntimeError, match="scvla-migrate-config"):
+        SCVLAPolicy.from_pretrained(tmp_path, config=on)
+    off = SCVLAPolicy.from_pretrained(tmp_path)  # its own config.json says copy_head=false
+    assert off.backbone.copy_head is None
