@@ -179,7 +179,8 @@ def test_demo_on_real_partnet_objects(tmp_path, render_device):
     """``scvla-demo --assets=<PartNet-Mobility folder>``: every stage on real objects, lerobot-eval included.
 
     The evaluate stage runs lerobot-eval with the SC-VLA checkpoint the train stage made on
-    ``--env.assets=../shared/partnet_dev`` (read in place, never copied).
+    ``--env.assets=../shared/partnet_dev`` (read in place, never copied). The constant and ACT baselines are
+    skipped (0 steps): they read the same images as SC-VLA, and test_demo_runs_its_stages covers them.
     """
     from lerobot_scvla.rollout_log import EnvAttemptRecord, read_records
     from lerobot_scvla.sim.partnet.cache import PARTNET_CACHE_ENV
@@ -199,8 +200,8 @@ def test_demo_on_real_partnet_objects(tmp_path, render_device):
         "--build.test_num_success=0",
         "--build.test_num_failure=0",
         "--train.steps=8",
-        "--train.constant_steps=4",
-        "--train.act_steps=2",
+        "--train.constant_steps=0",
+        "--train.act_steps=0",
         "--train.batch_size=4",
         "--experts.steps=2",
         "--experts.batch_size=4",
@@ -220,6 +221,9 @@ def test_demo_on_real_partnet_objects(tmp_path, render_device):
     assert summary["build"]["assets"] == str(PARTNET_DEV)
     assert set(summary["build"]["categories"]) == {"StorageFurniture", "Box"}
     assert summary["oracle"]["min_success"] >= 0.9 and "Door" in summary["oracle"]["per_category"]
+    assert set(summary["train"]) - {"seconds"} == {"scvla"}
+    rows = [k for k, v in summary["evaluate"].items() if isinstance(v, dict) and "success" in v]
+    assert rows == ["Experts (scvla_experts)", "SC-VLA fast", "SC-VLA fast+slow x1, model correction"]
     fast = summary["evaluate"]["SC-VLA fast"]
     assert fast["n_episodes"] == 4 and set(fast["per_category"]) == {"StorageFurniture", "Box"}
     records = [r for r in read_records(fast["env_log"]) if isinstance(r, EnvAttemptRecord)]
