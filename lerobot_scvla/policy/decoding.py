@@ -20,6 +20,7 @@ from typing import Protocol
 
 import torch
 
+from lerobot_scvla.policy.text import pose_text
 from lerobot_scvla.policy.text.grammar import AnswerGrammar, AnswerParseError, Literal
 
 
@@ -35,6 +36,12 @@ class TextTokenizer(Protocol):
     def decode(self, ids: Sequence[int], skip_special: bool = True) -> str:
         """Text of ``ids``."""
         ...
+
+
+def single_bin_token_ids(tokenizer: TextTokenizer) -> list[int] | None:
+    """Each pose bin's token, ``BIN_MIN`` first, or ``None`` when a tokenizer splits any bin."""
+    ids = [tokenizer.encode(str(b)) for b in range(pose_text.BIN_MIN, pose_text.BIN_MAX + 1)]
+    return [i[0] for i in ids] if all(len(i) == 1 for i in ids) else None
 
 
 class DecodeSession(Protocol):

@@ -42,7 +42,13 @@ from lerobot_scvla.experts.factory import make_expert
 from lerobot_scvla.policy.answer_loss import answer_metrics, soft_bin_loss
 from lerobot_scvla.policy.backbones import asset_files, make_backbone
 from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
-from lerobot_scvla.policy.decoding import CompiledGrammar, DecodeResult, constrained_decode, free_decode
+from lerobot_scvla.policy.decoding import (
+    CompiledGrammar,
+    DecodeResult,
+    constrained_decode,
+    free_decode,
+    single_bin_token_ids,
+)
 from lerobot_scvla.policy.distillation import ReferenceModel, distillation_loss
 from lerobot_scvla.policy.ema import ParameterEMA
 from lerobot_scvla.policy.ewc import EWCPenalty
@@ -62,7 +68,7 @@ from lerobot_scvla.policy.slow_system import (
     make_slow_system,
     pose_from_answer,
 )
-from lerobot_scvla.policy.text import pose_text, prompts
+from lerobot_scvla.policy.text import prompts
 from lerobot_scvla.schema import FailureCause
 
 T = TypeVar("T", bound="SCVLAPolicy")
@@ -119,8 +125,7 @@ class SCVLAPolicy(PreTrainedPolicy):
         self._lwf_reference: ReferenceModel | None = None
         self._ewc: EWCPenalty | None = None
         self._detect_counts: Counter[str] = Counter()
-        bin_ids = [self.tokenizer.encode(str(b)) for b in range(pose_text.BIN_MIN, pose_text.BIN_MAX + 1)]
-        self._bin_token_ids = [ids[0] for ids in bin_ids] if all(len(ids) == 1 for ids in bin_ids) else None
+        self._bin_token_ids = single_bin_token_ids(self.tokenizer)
         self.slow_system: SlowSystem = make_slow_system(config, self, make_expert(config.experts))
         self.rollout_log = PolicyRolloutLog(config.rollout_log) if config.rollout_log else None
         self._warned_depth = False

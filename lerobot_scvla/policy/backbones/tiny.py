@@ -29,8 +29,9 @@ from torch import nn
 from lerobot_scvla.policy.backbones.base import ImageList, VLMBackbone
 from lerobot_scvla.policy.backbones.copy_head import PromptCopyHead
 from lerobot_scvla.policy.backbones.efficientnet import Lite0Encoder
+from lerobot_scvla.policy.decoding import single_bin_token_ids
 from lerobot_scvla.policy.lora import inject_lora, lora_parameters
-from lerobot_scvla.policy.text import pose_text, prompts
+from lerobot_scvla.policy.text import prompts
 from lerobot_scvla.policy.tokenizer import WordTokenizer
 
 if TYPE_CHECKING:
@@ -82,10 +83,10 @@ def build_language_model(config: SCVLAConfig, vocab_size: int, tokenizer: WordTo
 
 def _bin_token_ids(tokenizer: WordTokenizer) -> list[int]:
     """The pose bins' single tokens (the copy head's copyable ids)."""
-    ids = [tokenizer.encode(str(b)) for b in range(pose_text.BIN_MIN, pose_text.BIN_MAX + 1)]
-    if any(len(i) != 1 for i in ids):
+    ids = single_bin_token_ids(tokenizer)
+    if ids is None:
         raise ValueError("--policy.tiny.copy_head needs a tokenizer with one token per pose bin.")
-    return [i[0] for i in ids]
+    return ids
 
 
 class _TinySession:
