@@ -132,11 +132,10 @@ def migrate_flat_config(raw: dict[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _missing_added_fields(raw: dict[str, Any]) -> list[tuple[str, str]]:
-    """The :data:`ADDED_FIELDS` a saved tiny-backbone config lacks (``[]`` for other backbones)."""
-    if raw.get("backbone", TINY) != TINY:
+def _missing_added_fields(nested: dict[str, Any]) -> list[tuple[str, str]]:
+    """The :data:`ADDED_FIELDS` a nested tiny-backbone config lacks (``[]`` for other backbones)."""
+    if nested.get("backbone", TINY) != TINY:
         return []
-    nested = migrate_flat_config(raw) if is_flat_config(raw) else raw
     return [(b, f) for b, f in ADDED_FIELDS if f not in (nested.get(b) or {})]
 
 
@@ -147,9 +146,8 @@ def needs_migration(raw: dict[str, Any]) -> bool:
 
 def migrate_config(raw: dict[str, Any]) -> dict[str, Any]:
     """:func:`migrate_flat_config`, then each missing :data:`ADDED_FIELDS` entry at its old value."""
-    missing = _missing_added_fields(raw)
     out = migrate_flat_config(raw)
-    for block, name in missing:
+    for block, name in _missing_added_fields(out):
         out = {**out, block: {**(out.get(block) or {}), name: ADDED_FIELDS[(block, name)]}}
     return out
 
