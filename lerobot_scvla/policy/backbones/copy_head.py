@@ -83,9 +83,9 @@ class PromptCopyHead(nn.Module):
             torch.einsum("bld,bpd->blp", self.query(hidden), self.key(prompt_hidden)).float() * self.scale
         )
         scores = scores.masked_fill(~mask[:, None, :], float("-inf"))
-        # Rows without a copyable token would softmax over nothing: give them zeros (their gate is 1 below).
+        # Rows without a copyable token would softmax over nothing (NaN): any finite attention will do, their
+        # gate is 1 below.
         attn = torch.softmax(scores.masked_fill(~has_copy[:, None, None], 0.0), dim=-1)
-        attn = attn * has_copy[:, None, None]
         copy = torch.zeros_like(vocab).scatter_add_(
             2, prompt_ids.clamp(min=0)[:, None, :].expand(-1, attn.shape[1], -1), attn
         )
