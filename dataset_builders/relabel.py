@@ -122,6 +122,11 @@ class RelabelConfig:
         root: its folder (must not exist unless ``overwrite``).
         experts: ``depth`` | ``repeat`` | ``learned`` | ``package.module:factory``.
         expert_path: the ``learned`` experts' folder (from ``scvla-train-position-expert``).
+        fold_expert_paths: cross-fitting (with ``experts=learned``, instead of ``expert_path``): the position
+            experts of ``k = len(fold_expert_paths)`` folds, the ``i``-th trained without fold ``i``
+            (``scvla-train-position-expert --dataset.folds=k --dataset.holdout_fold=i``). A failure is
+            relabelled by the expert of its scene's fold (:func:`lerobot_scvla.experts.folds.scene_fold`),
+            which never saw that object, so its candidates are as good as at test time, not better.
         corrections_per_failure: frames per failure (default: the source's).
         seed: the scene seed when the source frames lack ``scene.seed`` (default: the source build's, from
             ``meta/scvla_build.json``).
@@ -137,11 +142,51 @@ class RelabelConfig:
     root: str | None = None
     experts: str = "depth"
     expert_path: str = ""
+    fold_expert_paths: list[str] | None = None
     corrections_per_failure: int | None = None
     seed: int | None = None
     assets: str | None = None
     fallback_tries: int = 16
     overwrite: bool = False
+
+    def __post_init__(self) -> None:
+        if self.fold_expert_paths:
+            if self.experts != "learned":
+                raise ValueError(
+                    f"--fold_expert_paths needs --experts=learned (got {self.experts!r}): the folds' experts "
+                    "are learned position experts."
+                )
+            if self.expert_path:
+                raise ValueError("Pass either --expert_path or --fold_expert_paths, not both.")
+            if len(self.fold_expert_paths) < 2:
+                raise ValueError(
+                    f"--fold_expert_paths names {len(self.fold_expert_paths)} expert; cross-fitting needs "
+                    "one per fold, at least 2."
+                )
+
+
+class FoldProviders:
+    """One provider per cross-fitting fold; a scene is served by its fold's.
+
+    Args:
+        providers: the ``i``-th serves the scenes of fold ``i``.
+        assets: the scenes' assets (the fold is a function of the object's shape).
+        split_file: their split file.
+    """
+
+    def __init__(self, providers: list[CandidateProvider], assets: str, split_file: str = "") -> None:
+        self.providers = providers
+        self.assets = assets
+        self.split_file = split_file
+        self.failures_per_fold = [0] * len(providers)
+
+    def for_scene(self, key: SceneKey) -> CandidateProvider:
+        """The provider of ``key``'s fold (and counts the failure there)."""
+        from lerobot_scvla.experts.folds import scene_fold
+
+        fold = scene_fold(key, len(self.providers), self.assets, self.split_file)
+        self.failures_per_fold[fold] += 1
+        return self.providers[fold]
 
 
 def _to_numpy_frame(item: dict[str, Any], features: dict[str, Any]) -> dict[str, Any]:
@@ -163,8 +208,18 @@ def _to_numpy_frame(item: dict[str, Any], features: dict[str, Any]) -> dict[str,
     return frame
 
 
-def relabel_dataset(cfg: RelabelConfig, provider: CandidateProvider | None = None) -> Path:
-    """Writes the relabelled dataset and returns its root (see the module docstring)."""
+def relabel_dataset(
+    cfg: RelabelConfig,
+    provider: CandidateProvider | None = None,
+    on_frame: Callable[[int], None] | None = None,
+) -> Path:
+    """Writes the relabelled dataset and returns its root (see the module docstring).
+
+    Args:
+        cfg: the run.
+        provider: ask this instead of ``cfg.experts`` (tests, custom experts).
+        on_frame: called with ``1`` after each source frame (e.g. a progress bar's ``update``).
+    """
     import datasets
     from lerobot.datasets.lerobot_dataset import LeRobotDataset
 
@@ -178,7 +233,8 @@ def relabel_dataset(cfg: RelabelConfig, provider: CandidateProvider | None = Non
     from lerobot_scvla.video_decoding import open_dataset, video_backend
 
     datasets.disable_progress_bars()
-    provider = provider or resolve_provider(cfg.experts, cfg.expert_path)
+    if provider is not None and cfg.fold_expert_paths:
+        raise ValueError("A provider was passed and --fold_expert_paths set: pass one of them.")
     src = open_dataset(cfg.src_repo_id, root=cfg.src_root, depth_output_unit="m")
     info = read_build_info(src.root) or {}
     params = info.get("params", {})
@@ -188,6 +244,13 @@ def relabel_dataset(cfg: RelabelConfig, provider: CandidateProvider | None = Non
     assets = cfg.assets or params.get("assets") or PROCEDURAL
     split_file = params.get("split_file", "") if assets == params.get("assets") else ""
     k_frames = cfg.corrections_per_failure or params.get("corrections_per_failure") or 4
+    folds = None
+    if cfg.fold_expert_paths:
+        folds = FoldProviders(
+            [policy_expert_provider("learned", p) for p in cfg.fold_expert_paths], assets, split_file
+        )
+    elif provider is None:
+        provider = resolve_provider(cfg.experts, cfg.expert_path)
     root = Path(cfg.root) if cfg.root else None
     if root is not None and root.exists():
         if not cfg.overwrite:
@@ -212,6 +275,8 @@ def relabel_dataset(cfg: RelabelConfig, provider: CandidateProvider | None = Non
     stats: Counter[str] = Counter()
     seen: set[int] = set()
     for i in range(len(src)):
+        if on_frame is not None and i:
+            on_frame(1)
         item = src[i]
         fid = int(item[keys.FAILURE_ID])
         if fid < 0:
@@ -242,7 +307,9 @@ def relabel_dataset(cfg: RelabelConfig, provider: CandidateProvider | None = Non
             cause=cause,
             scene_index=key.index,
         )
-        poses, scores = provider(ctx, schema.MAX_CANDIDATES)
+        ask = folds.for_scene(key) if folds is not None else provider
+        assert ask is not None
+        poses, scores = ask(ctx, schema.MAX_CANDIDATES)
         poses = np.asarray(poses, dtype=np.float64).reshape(-1, 9)[: schema.MAX_CANDIDATES]
         scores = np.asarray(scores, dtype=np.float64).reshape(-1)[: len(poses)]
         if len(poses) == 0:
@@ -274,6 +341,8 @@ def relabel_dataset(cfg: RelabelConfig, provider: CandidateProvider | None = Non
             out.add_frame(new)
             out.save_episode()
     out.finalize()
+    if on_frame is not None and len(src):
+        on_frame(1)
     record = {
         **info,
         "relabelled_from": {"repo_id": cfg.src_repo_id, "root": str(src.root)},
@@ -281,6 +350,15 @@ def relabel_dataset(cfg: RelabelConfig, provider: CandidateProvider | None = Non
         "experts": cfg.experts,
         "relabel_stats": dict(sorted(stats.items())),
     }
+    if folds is not None:
+        record["cross_fit"] = {
+            "folds": len(folds.providers),
+            "fold_expert_paths": [str(p) for p in cfg.fold_expert_paths or []],
+            "failures_per_fold": folds.failures_per_fold,
+            "fold_of": "lerobot_scvla.experts.folds.scene_fold (category, shape id)",
+        }
+    elif cfg.expert_path:
+        record["expert_path"] = str(cfg.expert_path)
     write_json_atomic(Path(out.root) / BUILD_INFO, record)
     write_dataset_card(out.root, cfg.repo_id, record)
     logger.info("Relabelled %s -> %s: %s", src.root, out.root, dict(stats))

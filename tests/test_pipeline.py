@@ -11,7 +11,9 @@ import lerobot_scvla.pipeline.stages  # noqa: F401  (registers the main job's st
 from lerobot_scvla.pipeline.stage import RunContext, registered_stages, run_stages
 from tests.conftest import venv_command
 
-STAGES = ["doctor", "render", "oracle", "build", "train", "experts", "evaluate", "cpl", "visualize"]
+STAGES = [
+    "doctor", "render", "oracle", "build", "experts", "relabel", "train", "evaluate", "cpl", "visualize"
+]  # fmt: skip
 """The main job's stages, in run order."""
 
 
@@ -103,6 +105,11 @@ def test_demo_runs_its_stages(tmp_path, render_device):
         "Laptop",
         "Box",
     }
+    # experts -> relabel -> train: failures relabelled by the fold experts; every policy trains on them.
+    experts, relabelled = summary["experts"], summary["relabel"]
+    assert len(experts["fold_expert_paths"]) == 2 and relabelled["folds"] == 2
+    assert sum(relabelled["failures_per_fold"]) == relabelled["stats"]["failures"] == 4
+    assert summary["train"]["dataset_root"] == relabelled["train_root"]
     for name in ("scvla", "constant", "act"):
         assert (Path(summary["train"][name]["checkpoint"]) / "model.safetensors").is_file()
     runs = {k: v for k, v in summary["evaluate"].items() if isinstance(v, dict) and "success" in v}
@@ -160,7 +167,7 @@ def test_demo_runs_its_stages(tmp_path, render_device):
         capture_output=True, text=True, timeout=900,
     )  # fmt: skip
     assert again.returncode == 0, again.stdout[-3000:] + again.stderr[-3000:]
-    assert "using the earlier run's doctor, render, oracle, build, train, experts" in again.stdout
+    assert "using the earlier run's doctor, render, oracle, build, experts, relabel, train" in again.stdout
     unseen = ResultsFile.load(tmp_path / "unseen.json")
     assert unseen.scenes["categories"] == ["Microwave"] and unseen.scenes["episodes"] == 1
     assert "categories no policy was trained on" in unseen.scenes["description"]

@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 
 from lerobot_scvla import keys
 from lerobot_scvla.categories import ALL_CATEGORIES
+from lerobot_scvla.experts.folds import scene_fold
 from lerobot_scvla.experts.views import RGBDView
 from lerobot_scvla.scenes import PROCEDURAL, SPLITS, SceneKey
 from lerobot_scvla.schema import FailureCause
@@ -110,6 +111,9 @@ def load_position_samples(
     root: str | Path | None,
     dense_labels: bool = True,
     max_scenes: int | None = None,
+    *,
+    folds: int = 0,
+    holdout_fold: int = -1,
 ) -> list[PositionSample]:
     """Reads a builder dataset into one :class:`PositionSample` per scene.
 
@@ -118,6 +122,9 @@ def load_position_samples(
         root: its folder.
         dense_labels: regenerate the scenes' affordance masks (needs their seed).
         max_scenes: keep only the first scenes (``None`` = all).
+        folds: with ``holdout_fold``, leave out the scenes of that cross-fitting fold
+            (:func:`lerobot_scvla.experts.folds.scene_fold`; 0 = keep every scene).
+        holdout_fold: the fold left out (``-1`` = none).
 
     Raises:
         ValueError: when dense labels are asked for a dataset that records no scene seed.
@@ -155,6 +162,10 @@ def load_position_samples(
         scene_seed = group[3] if has_seed else int(seed)
         if max_scenes is not None and len(samples) >= max_scenes:
             break
+        if holdout_fold >= 0:
+            key = SceneKey(cats[cat], SPLITS[split], scene_seed, index)
+            if scene_fold(key, folds, assets, split_file) == holdout_fold:
+                continue
         first = ds[rows[0]["index"]]
         view = RGBDView.create(
             first[keys.FRONT],

@@ -49,12 +49,23 @@ class PositionDatasetConfig:
         root: its folder.
         dense_labels: also learn the regenerated affordance masks (privileged, training only).
         max_scenes: use at most this many scenes (``None`` = all).
+        folds: split the scenes into this many cross-fitting folds by object shape
+            (:mod:`lerobot_scvla.experts.folds`; 0 = no folds).
+        holdout_fold: with ``folds >= 2``, train on every fold but this one (the expert that relabels this
+            fold's failures, ``scvla-relabel-dataset --fold_expert_paths``).
     """
 
     repo_id: str = "local/scvla_sapien"
     root: str | None = None
     dense_labels: bool = True
     max_scenes: int | None = None
+    folds: int = 0
+    holdout_fold: int = -1
+
+    def __post_init__(self) -> None:
+        from lerobot_scvla.experts.folds import check_fold
+
+        check_fold(self.folds, self.holdout_fold)
 
 
 @dataclass
@@ -262,7 +273,9 @@ def train_position_expert(
     torch.manual_seed(cfg.seed)
     if samples is None:
         d = cfg.dataset
-        samples = load_position_samples(d.repo_id, d.root, d.dense_labels, d.max_scenes)
+        samples = load_position_samples(
+            d.repo_id, d.root, d.dense_labels, d.max_scenes, folds=d.folds, holdout_fold=d.holdout_fold
+        )
     samples = [s for s in samples if s.mask is not None or len(s.labels)]
     if not samples:
         raise ValueError("No scene with a label: the dataset gives the position expert nothing to learn.")

@@ -1,9 +1,11 @@
 """``scvla-demo``: the main job, on the embedded default (procedural SAPIEN objects, tiny model, CPU).
 
 It runs the longest chain of stages that exists, in order: doctor -> render -> oracle -> build (a small
-train split) -> train (SC-VLA, the constant pose, LeRobot's ACT) -> experts (the learned position expert)
--> evaluate (lerobot-eval on held-out test scenes: the baselines, the equal-budget baselines, fast and
-fast + slow) -> cpl (continuous policy learning rounds) -> visualize (a Rerun recording of one episode).
+train split) -> experts (the learned position expert, and one per cross-fitting fold) -> relabel (the train
+split's failures get the test-time experts' candidates, each from the fold expert that never saw its
+object) -> train (SC-VLA, the constant pose, LeRobot's ACT) -> evaluate (lerobot-eval on held-out test
+scenes: the baselines, the equal-budget baselines, fast and fast + slow) -> cpl (continuous policy
+learning rounds) -> visualize (a Rerun recording of one episode).
 Every size is a flag, e.g. ``scvla-demo --output_dir=outputs/demo --build.num_success=200
 --train.steps=800`` or ``--stages='[doctor,render]'`` (a run of some stages uses the results of the stages
 it does not run from an earlier run's ``summary.json`` in the same ``--output_dir``, e.g.
@@ -32,6 +34,7 @@ from lerobot_scvla.pipeline.stages.doctor import DoctorStageConfig
 from lerobot_scvla.pipeline.stages.evaluate import EvaluateStageConfig
 from lerobot_scvla.pipeline.stages.experts import ExpertsStageConfig
 from lerobot_scvla.pipeline.stages.oracle import OracleStageConfig
+from lerobot_scvla.pipeline.stages.relabel import RelabelStageConfig
 from lerobot_scvla.pipeline.stages.render import RenderStageConfig
 from lerobot_scvla.pipeline.stages.train import TrainStageConfig
 from lerobot_scvla.pipeline.stages.visualize import VisualizeStageConfig
@@ -61,8 +64,9 @@ class DemoConfig:
     render: RenderStageConfig = field(default_factory=RenderStageConfig)
     oracle: OracleStageConfig = field(default_factory=OracleStageConfig)
     build: BuildStageConfig = field(default_factory=BuildStageConfig)
-    train: TrainStageConfig = field(default_factory=TrainStageConfig)
     experts: ExpertsStageConfig = field(default_factory=ExpertsStageConfig)
+    relabel: RelabelStageConfig = field(default_factory=RelabelStageConfig)
+    train: TrainStageConfig = field(default_factory=TrainStageConfig)
     evaluate: EvaluateStageConfig = field(default_factory=EvaluateStageConfig)
     cpl: CPLStageConfig = field(default_factory=CPLStageConfig)
     visualize: VisualizeStageConfig = field(default_factory=VisualizeStageConfig)

@@ -1,12 +1,12 @@
 """The stage interface and registry of the main job.
 
 A stage is a function ``run(cfg, ctx) -> dict`` registered with :func:`stage` under a name and an order
-number (the main job runs stages by increasing order: 10 doctor, 20 render, 30 oracle, 40 build, 50 train,
-60 evaluate, 65 cpl, 70 visualize). Later work adds a stage module (and its config field on
-:class:`~lerobot_scvla.pipeline.main.DemoConfig`) instead of editing a long script. Stages pass results on
-through :class:`RunContext` (paths of what they made, figures they measured). A stage may register a
-``headline`` (its key figures in a few words) for the line that says it is done; the default lists the
-short scalar results.
+number (the main job runs stages by increasing order: 10 doctor, 20 render, 30 oracle, 40 build,
+45 experts, 47 relabel, 50 train, 60 evaluate, 65 cpl, 70 visualize). Later work adds a stage module (and its
+config field on :class:`~lerobot_scvla.pipeline.main.DemoConfig`) instead of editing a long script. Stages
+pass results on through :class:`RunContext` (paths of what they made, figures they measured). A stage may
+register a ``headline`` (its key figures in a few words) for the line that says it is done; the default
+lists the short scalar results.
 """
 
 from __future__ import annotations

@@ -25,6 +25,7 @@ from lerobot_scvla.scenes import PROCEDURAL, SceneKey
 from lerobot_scvla.sim.floor import FloorSpec, make_floor
 from lerobot_scvla.sim.objects import OBJECT_RADIUS, ObjectDescription, Part
 from lerobot_scvla.sim.objects.base import Colour, Vec3
+from lerobot_scvla.sim.objects.source import ObjectSource
 from lerobot_scvla.sim.sources import object_source
 from lerobot_scvla.sim.suction import DEFAULT_SUCTION, SuctionConfig
 
@@ -191,6 +192,21 @@ def _lighting(rng: np.random.Generator) -> Lighting:
     return Lighting(tuple(float(x) for x in np.clip(ambient * tint, 0, 1)), tuple(dirs), tuple(cols))
 
 
+def _draw_shape_id(key: SceneKey, source: ObjectSource, orng: np.random.Generator) -> int:
+    """The shape of ``key``'s scene: the first draw of its object generator."""
+    ids = source.shape_ids(key.category, key.shape_split)
+    return int(ids[int(orng.integers(len(ids)))])
+
+
+def scene_shape_id(key: SceneKey, assets: str = PROCEDURAL, split_file: str = "") -> int:
+    """The shape id :func:`make_scene_spec` gives ``key``'s object, without building the object.
+
+    Scenes of one shape (a PartNet-Mobility object seen in several scenes) share it, so a split by shape
+    keeps every scene of an object on one side.
+    """
+    return _draw_shape_id(key, object_source(assets, split_file), key.object_rng())
+
+
 def make_scene_spec(
     key: SceneKey,
     image_size: int | tuple[int, int] = 224,
@@ -212,8 +228,7 @@ def make_scene_spec(
     width, height = (image_size, image_size) if isinstance(image_size, int) else image_size
     orng = key.object_rng()
     source = object_source(assets, split_file)
-    ids = source.shape_ids(key.category, key.shape_split)
-    shape_id = int(ids[int(orng.integers(len(ids)))])
+    shape_id = _draw_shape_id(key, source, orng)
     obj = source.make(key.category, shape_id)
     target = int(orng.integers(len(obj.parts)))
     frac = float(orng.uniform(*START_FRACTION))

@@ -193,3 +193,61 @@ def test_merging_in_groups_gives_the_same_frames(tiny_dataset, tmp_path):
         x, y = a[i], b[i]
         for key in x:
             assert torch.equal(x[key], y[key]) if isinstance(x[key], torch.Tensor) else x[key] == y[key]
+
+
+def test_relabel_with_fold_experts_asks_each_failure_the_expert_of_its_fold(
+    tiny_dataset, tmp_path, monkeypatch
+):
+    from dataset_builders import relabel
+    from lerobot_scvla.experts.folds import scene_fold
+
+    depth = relabel.policy_expert_provider("depth")
+    calls: list[tuple[str, int]] = []
+
+    def fold_expert(name: str, path: str = ""):
+        assert name == "learned"
+
+        def provide(ctx, n):
+            calls.append((path, tuple(np.round(ctx.failed_pose, 5))))
+            return depth(ctx, n)
+
+        return provide
+
+    monkeypatch.setattr(relabel, "policy_expert_provider", fold_expert)
+    cfg = relabel.RelabelConfig(
+        src_repo_id=tiny_dataset.repo_id,
+        src_root=str(tiny_dataset.root),
+        repo_id="local/scvla_tiny_cross_fit",
+        root=str(tmp_path / "cross_fit"),
+        experts="learned",
+        fold_expert_paths=["fold0", "fold1"],
+    )
+    root = relabel.relabel_dataset(cfg)
+    info = json.loads((root / "meta" / "scvla_build.json").read_text())
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    src = LeRobotDataset(tiny_dataset.repo_id, root=tiny_dataset.root)
+    folds: dict[tuple[float, ...], int] = {}  # a failure's executed pose -> its scene's fold
+    for i in range(len(src)):
+        it = src[i]
+        if int(it[keys.FAILURE_ID]) >= 0:
+            pose = tuple(np.round(it[keys.ATTEMPT_POSE].numpy().astype(np.float32).reshape(9), 5))
+            folds[pose] = scene_fold(scene_key(it, tiny_dataset.flags["seed"]), 2)
+    assert len(folds) == 6  # one executed pose per failure
+    assert len(calls) == info["relabel_stats"]["failures"] == 6
+    for path, index in calls:
+        assert path == f"fold{folds[index]}"
+    cross = info["cross_fit"]
+    assert cross["folds"] == 2 and sum(cross["failures_per_fold"]) == 6
+    assert cross["failures_per_fold"] == [sum(1 for _, i in calls if folds[i] == f) for f in (0, 1)]
+
+
+def test_relabel_config_checks_its_fold_experts():
+    from dataset_builders.relabel import RelabelConfig
+
+    with pytest.raises(ValueError, match="needs --experts=learned"):
+        RelabelConfig(experts="depth", fold_expert_paths=["a", "b"])
+    with pytest.raises(ValueError, match="not both"):
+        RelabelConfig(experts="learned", expert_path="x", fold_expert_paths=["a", "b"])
+    with pytest.raises(ValueError, match="at least 2"):
+        RelabelConfig(experts="learned", fold_expert_paths=["a"])

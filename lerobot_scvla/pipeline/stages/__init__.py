@@ -7,6 +7,7 @@ from lerobot_scvla.pipeline.stages import (  # noqa: F401
     evaluate,
     experts,
     oracle,
+    relabel,
     render,
     train,
     visualize,

@@ -85,7 +85,10 @@ def _headline(result: dict[str, Any], ctx: RunContext) -> str:
 
 @stage("train", order=50, headline=_headline)
 def run(cfg: TrainStageConfig, ctx: RunContext) -> dict[str, Any]:
-    """Train SC-VLA (fast and slow prompts), the constant pose and ACT on the build stage's train split."""
+    """Train SC-VLA (fast and slow prompts), the constant pose and ACT on the train split.
+
+    The split is the relabel stage's when it ran (the test-time experts' candidates), else the build's.
+    """
     import shutil
 
     from lerobot_scvla.policy.train import train_command
@@ -93,9 +96,15 @@ def run(cfg: TrainStageConfig, ctx: RunContext) -> dict[str, Any]:
     build = ctx.results.get("build")
     if not build:
         raise RuntimeError("The train stage needs the build stage's dataset: run --stages='[build,train]'.")
-    root, repo_id = build["train_root"], build["train_repo_id"]
+    relabelled = ctx.results.get("relabel") or {}
+    data = relabelled if relabelled.get("train_root") else build
+    root, repo_id = data["train_root"], data["train_repo_id"]
+    print(
+        f"  training data: {root}"
+        + (" (relabelled by the cross-fitted experts)" if data is relabelled else "")
+    )
     here = ctx.stage_dir("train")
-    out: dict[str, Any] = {}
+    out: dict[str, Any] = {"dataset_root": str(root)}
     runs = [
         ("scvla", cfg.steps, lambda o: train_command(
             root, repo_id, o, cfg.steps, cfg.batch_size, extra_args=[
