@@ -152,6 +152,7 @@ def run_lerobot_eval(
     *,
     log_file: TextIO | None = None,
     progress: ProgressFn | None = None,
+    threads: int | None = None,
 ) -> EvalResult:
     """Runs ``lerobot-eval`` and reads its results.
 
@@ -171,6 +172,9 @@ def run_lerobot_eval(
         progress: called with ``(finished episodes, episodes)`` as the env's rollout log grows (an episode
             ends at a success, a stop or its last attempt); ``episodes`` is ``n_episodes`` times the
             categories of ``env.task``.
+        threads: CPU threads ``lerobot-eval`` may use (torch's and the software renderer's:
+            ``OMP_NUM_THREADS``, ``MKL_NUM_THREADS``, ``LP_NUM_THREADS``), for runs side by side; ``None``
+            leaves them as they are (every core).
 
     Raises:
         RuntimeError: with the log's tail when ``lerobot-eval`` fails.
@@ -185,15 +189,18 @@ def run_lerobot_eval(
         policy_log_path.unlink(missing_ok=True)
         policy_args = [*policy_args, f"--policy.rollout_log={policy_log_path}"]
     cmd = eval_command(policy_args, env, n_episodes, output_dir, env_log, seed, batch_size)
+    child_env = offline_env()
+    if threads is not None:
+        child_env.update({k: str(threads) for k in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "LP_NUM_THREADS")})
     start = time.time()
     if log_file is None and progress is None:
         proc = subprocess.run(
-            cmd, capture_output=True, text=True, env=offline_env(), timeout=timeout, check=False
+            cmd, capture_output=True, text=True, env=child_env, timeout=timeout, check=False
         )
         returncode, log = proc.returncode, proc.stdout + proc.stderr
     else:
         poll = episode_counter(env_log, env, n_episodes, progress) if progress is not None else None
-        returncode, log = stream_command(cmd, offline_env(), timeout, log_file, poll=poll)
+        returncode, log = stream_command(cmd, child_env, timeout, log_file, poll=poll)
     seconds = time.time() - start
     if returncode != 0 or not (output_dir / "eval_info.json").is_file():
         raise RuntimeError(f"lerobot-eval failed (exit {returncode}): {' '.join(cmd)}\n{log[-4000:]}")

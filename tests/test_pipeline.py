@@ -237,3 +237,38 @@ def test_demo_on_real_partnet_objects(tmp_path, render_device):
     tasks = {r.task for r in records}
     assert len(records) == 4 and tasks <= {"open the door", "open the drawer", "open the lid"}
     assert Path(summary["visualize"]["rrd"]).is_file()
+
+
+def test_rows_run_in_parallel_keep_their_order_and_a_failure_stops_the_rest():
+    import threading
+    import time
+
+    from lerobot_scvla.pipeline.stages.evaluate import _in_parallel
+
+    running, peak, lock = [0], [0], threading.Lock()
+
+    def work(i: int) -> int:
+        with lock:
+            running[0] += 1
+            peak[0] = max(peak[0], running[0])
+        time.sleep(0.05 * (3 - i % 3))  # later rows end first
+        with lock:
+            running[0] -= 1
+        return i * i
+
+    ended: list[int] = []
+    assert _in_parallel(work, 6, 2, lambda i, r: ended.append(i)) == [0, 1, 4, 9, 16, 25]
+    assert sorted(ended) == list(range(6)) and peak[0] == 2
+
+    started: list[int] = []
+
+    def fails(i: int) -> int:
+        started.append(i)
+        if i == 0:
+            raise RuntimeError("lerobot-eval failed")
+        time.sleep(0.2)
+        return i
+
+    with pytest.raises(RuntimeError, match="lerobot-eval failed"):
+        _in_parallel(fails, 8, 2, lambda i, r: None)
+    assert len(started) < 8  # the rows not yet started were cancelled

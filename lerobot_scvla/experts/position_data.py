@@ -54,6 +54,7 @@ class PositionSample:
         labels: ``(m,)`` 1 = the point was right, 0 = a position error.
         mask: ``(H, W)`` dense affordance labels, or ``None``.
         scene: ``(category, split, index)``.
+        fold: the scene's cross-fitting fold when loaded with ``folds >= 2``, else -1.
     """
 
     view: RGBDView
@@ -61,6 +62,7 @@ class PositionSample:
     labels: NDArray[np.float32]
     mask: NDArray[np.bool_] | None
     scene: tuple[str, str, int]
+    fold: int = -1
 
 
 def contact_label(success: bool, cause: FailureCause) -> float | None:
@@ -122,8 +124,8 @@ def load_position_samples(
         root: its folder.
         dense_labels: regenerate the scenes' affordance masks (needs their seed).
         max_scenes: keep only the first scenes (``None`` = all).
-        folds: with ``holdout_fold``, leave out the scenes of that cross-fitting fold
-            (:func:`lerobot_scvla.experts.folds.scene_fold`; 0 = keep every scene).
+        folds: give each sample its cross-fitting fold (:func:`lerobot_scvla.experts.folds.scene_fold`;
+            0 = none) and, with ``holdout_fold``, leave out that fold's scenes.
         holdout_fold: the fold left out (``-1`` = none).
 
     Raises:
@@ -162,9 +164,12 @@ def load_position_samples(
         scene_seed = group[3] if has_seed else int(seed)
         if max_scenes is not None and len(samples) >= max_scenes:
             break
-        if holdout_fold >= 0:
-            key = SceneKey(cats[cat], SPLITS[split], scene_seed, index)
-            if scene_fold(key, folds, assets, split_file) == holdout_fold:
+        fold = -1
+        if folds >= 2:
+            fold = scene_fold(
+                SceneKey(cats[cat], SPLITS[split], scene_seed, index), folds, assets, split_file
+            )
+            if fold == holdout_fold:
                 continue
         first = ds[rows[0]["index"]]
         view = RGBDView.create(
@@ -210,6 +215,7 @@ def load_position_samples(
                 np.asarray(labels, dtype=np.float32),
                 mask,
                 scene,
+                fold,
             )
         )
     if skipped:

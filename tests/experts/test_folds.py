@@ -77,8 +77,11 @@ def test_the_folds_partition_the_position_experts_scenes(tiny_dataset):
         for i in (0, 1)
     ]
     scenes = {s.scene for s in every}
+    tagged = load_position_samples(tiny_dataset.repo_id, tiny_dataset.root, dense_labels=False, folds=2)
+    assert [s.scene for s in tagged] == [s.scene for s in every] and {s.fold for s in every} == {-1}
     left = [{s.scene for s in w} for w in without]
     assert left[0] | left[1] == scenes and not left[0] & left[1]  # each scene is left out once
     for i, kept in enumerate(left):
         for cat, split, index in kept:
             assert scene_fold(SceneKey(cat, split, seed, index), 2) != i
+        assert kept == {s.scene for s in tagged if s.fold != i}  # what the experts stage trains fold i on

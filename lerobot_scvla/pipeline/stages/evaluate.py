@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import os
 import re
+import threading
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -44,6 +47,9 @@ class EvaluateStageConfig:
             ``lerobot-eval --seed=0`` the first ``k`` scenes are the same for every ``k``.
         results_file: where the results file goes (default ``<output_dir>/evaluate/results.json``); the
             README's demo table is generated from the committed ``docs/results/demo.json``.
+        jobs: rows evaluated at once, each ``lerobot-eval`` on its share of the cores (1 = one after the
+            other, each with every core). Every row's process pays its start-up (imports, the renderer's
+            first shader compile) on one core while another row runs.
     """
 
     max_corrections: int = 3
@@ -57,8 +63,11 @@ class EvaluateStageConfig:
     task: str = ""
     scenes_per_category: int = 0
     results_file: str = ""
+    jobs: int = 2
 
     def __post_init__(self) -> None:
+        if self.jobs < 1:
+            raise ValueError(f"evaluate.jobs={self.jobs} must be >= 1.")
         if self.task:
             resolve_task(self.task)  # a bad category fails at parse time, naming it
         if self.scenes_per_category < 0:
@@ -110,29 +119,31 @@ def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
     expert_path = cfg.expert_path or (ctx.results.get("experts") or {}).get("expert_path", "")
     expert = cfg.expert if cfg.expert != "auto" else ("learned" if expert_path else "depth")
     rows = _rows(cfg, build, train, fast, expert, expert_path)
-    results = []
-    for row in rows:
-        name, logged = row.name, row.logged
-        slug = re.sub(r"[^a-z0-9]+", "_", name.lower()).strip("_")
-        with progress(n * len(categories), f"eval {name}", "episode") as bar:
+    jobs = min(cfg.jobs, len(rows)) or 1
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    threads = max(1, cores // jobs) if jobs > 1 else None
+    per_row = n * len(categories)
+    done = [0] * len(rows)
+    lock = threading.Lock()
+    label = f"eval {len(rows)} rows" + (f", {jobs} at a time" if jobs > 1 else "")
+    with progress(per_row * len(rows), label, "episode") as bar:
+
+        def evaluate_row(i: int) -> Any:
+            def count(finished: int, _total: int | None = None) -> None:
+                with lock:
+                    delta, done[i] = finished - done[i], finished
+                bar.update(delta)
+
+            row = rows[i]
+            slug = re.sub(r"[^a-z0-9]+", "_", row.name.lower()).strip("_")
             result = run_lerobot_eval(
-                name, [*row.policy_args, "--policy.device=cpu"], row.env, n, here / slug, policy_log=logged,
-                log_file=child_output(), progress=bar.set,
+                row.name, [*row.policy_args, "--policy.device=cpu"], row.env, n, here / slug,
+                policy_log=row.logged, log_file=child_output(), progress=count, threads=threads,
             )  # fmt: skip
-        print(f"  {name:<46} {result.success:6.1%} of {result.n_episodes} episodes ({result.seconds:.0f} s)")
-        if logged:
-            result.extra["expert"] = expert
-            print(f"    expert calls per episode: {result.extra['expert_calls_per_episode']} "
-                  f"{result.extra['expert_calls_per_episode_by_expert']}; detection after failures: "
-                  f"{result.extra['detection_after_failures']}; "
-                  f"ms per decision: {result.extra['ms_per_decision']}")  # fmt: skip
-            corrections = result.extra.get("corrections", {})
-            if corrections.get("tried"):
-                print(f"    corrections: {corrections['tried']} tried, {corrections['succeeded']} succeeded; "
-                      f"contact point a candidate's in {corrections['point_is_a_candidate']:.0%}, nearer the "
-                      f"failed pose than every candidate in "
-                      f"{corrections['point_nearer_the_failed_than_every_candidate']:.0%}")  # fmt: skip
-        results.append(result)
+            count(per_row)
+            return result
+
+        results = _in_parallel(evaluate_row, len(rows), jobs, lambda i, r: _report_row(rows[i], r, expert))
     _pair_first_corrections(rows, results)
     table = format_table(results)
     (here / "table.txt").write_text(table + "\n")
@@ -145,6 +156,50 @@ def run(cfg: EvaluateStageConfig, ctx: RunContext) -> dict[str, Any]:
         out["fast_slow_policy_log"] = slow[0].extra["policy_log"]
         out["image_size"] = size
     return out
+
+
+def _in_parallel(
+    work: Callable[[int], Any], count: int, jobs: int, on_done: Callable[[int, Any], None]
+) -> list[Any]:
+    """``[work(0), ..., work(count - 1)]``, ``jobs`` at a time; ``on_done(i, result)`` as each ends.
+
+    A failure stops the rows not yet started and is raised once the running ones end.
+    """
+    from concurrent.futures import FIRST_EXCEPTION, ThreadPoolExecutor, wait
+
+    results: list[Any] = [None] * count
+    with ThreadPoolExecutor(max_workers=jobs, thread_name_prefix="evaluate") as pool:
+        pending = {pool.submit(work, i): i for i in range(count)}
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_EXCEPTION)
+            for future in finished:
+                i = pending.pop(future)
+                if future.exception() is not None:
+                    for other in pending:
+                        other.cancel()
+                    raise future.exception()  # type: ignore[misc]
+                results[i] = future.result()
+                on_done(i, results[i])
+    return results
+
+
+def _report_row(row: EvalRow, result: Any, expert: str) -> None:
+    """Prints the row's line; a logged row's result also gets its ``expert``, and its figures are printed."""
+    name = row.name
+    print(f"  {name:<46} {result.success:6.1%} of {result.n_episodes} episodes ({result.seconds:.0f} s)")
+    if not row.logged:
+        return
+    result.extra["expert"] = expert
+    print(f"    expert calls per episode: {result.extra['expert_calls_per_episode']} "
+          f"{result.extra['expert_calls_per_episode_by_expert']}; detection after failures: "
+          f"{result.extra['detection_after_failures']}; "
+          f"ms per decision: {result.extra['ms_per_decision']}")  # fmt: skip
+    corrections = result.extra.get("corrections", {})
+    if corrections.get("tried"):
+        print(f"    corrections: {corrections['tried']} tried, {corrections['succeeded']} succeeded; "
+              f"contact point a candidate's in {corrections['point_is_a_candidate']:.0%}, nearer the "
+              f"failed pose than every candidate in "
+              f"{corrections['point_nearer_the_failed_than_every_candidate']:.0%}")  # fmt: skip
 
 
 def _pair_first_corrections(rows: list[EvalRow], results: list[Any]) -> None:

@@ -53,6 +53,7 @@ def run(cfg: ExpertsStageConfig, ctx: RunContext) -> dict[str, Any]:
     With ``folds = k`` it also trains ``k`` fold experts (each without one fold's objects) for the relabel
     stage, which runs before training.
     """
+    from lerobot_scvla.experts.position_data import load_position_samples
     from lerobot_scvla.experts.train_position import (
         PositionDatasetConfig,
         TrainPositionExpertConfig,
@@ -69,11 +70,15 @@ def run(cfg: ExpertsStageConfig, ctx: RunContext) -> dict[str, Any]:
         print("  position expert skipped (0 steps); the slow system uses the depth stand-in")
         return {}
     here = ctx.stage_dir("experts")
+    samples = load_position_samples(build["train_repo_id"], build["train_root"], folds=cfg.folds)
 
-    def train(name: str, out: str, folds: int = 0, holdout: int = -1) -> Any:
+    def train(name: str, out: str, holdout: int = -1) -> Any:
         tcfg = TrainPositionExpertConfig(
             dataset=PositionDatasetConfig(
-                repo_id=build["train_repo_id"], root=build["train_root"], folds=folds, holdout_fold=holdout
+                repo_id=build["train_repo_id"],
+                root=build["train_root"],
+                folds=cfg.folds if holdout >= 0 else 0,
+                holdout_fold=holdout,
             ),
             output_dir=out,
             overwrite=True,
@@ -82,8 +87,9 @@ def run(cfg: ExpertsStageConfig, ctx: RunContext) -> dict[str, Any]:
             val_fraction=cfg.val_fraction,
             eval_every=max(1, cfg.steps),
         )
+        kept = [s for s in samples if s.fold != holdout] if holdout >= 0 else samples
         with progress(cfg.steps, name, "step") as bar:
-            result = train_position_expert(tcfg, on_step=bar.update)
+            result = train_position_expert(tcfg, samples=kept, on_step=bar.update)
         val = {k: round(float(v), 3) for k, v in result.val.items()}
         loss = f"{result.first_loss:.3f} -> {result.last_loss:.3f}"
         print(f"  {name}: loss {loss} in {result.seconds:.0f} s; validation {val}; {out}")
@@ -95,7 +101,7 @@ def run(cfg: ExpertsStageConfig, ctx: RunContext) -> dict[str, Any]:
     if cfg.folds:
         paths = [str(here / f"position_fold{i}") for i in range(cfg.folds)]
         for i, path in enumerate(paths):
-            _, fold_val = train(f"fold {i} expert (without fold {i})", path, cfg.folds, i)
+            _, fold_val = train(f"fold {i} expert (without fold {i})", path, i)
             summary[f"fold{i}_val_top1"] = fold_val.get("val_top1")
         summary["fold_expert_paths"] = paths
     return summary
