@@ -110,6 +110,7 @@ def test_demo_runs_its_stages(tmp_path, render_device):
     assert len(experts["fold_expert_paths"]) == 2 and relabelled["folds"] == 2
     assert sum(relabelled["failures_per_fold"]) == relabelled["stats"]["failures"] == 4
     assert summary["train"]["dataset_root"] == relabelled["train_root"]
+    assert summary["train"]["baselines_dataset_root"] == summary["build"]["train_root"]
     for name in ("scvla", "constant", "act"):
         assert (Path(summary["train"][name]["checkpoint"]) / "model.safetensors").is_file()
     runs = {k: v for k, v in summary["evaluate"].items() if isinstance(v, dict) and "success" in v}

@@ -22,6 +22,11 @@ class TrainStageConfig:
         constant_steps: steps of the constant-pose baseline (one 9-float parameter; converges fast).
         act_steps: steps of LeRobot's ACT on the same data (0 = skip ACT).
         scvla_args: more ``--policy.*`` flags for SC-VLA, e.g. ``["--policy.tiny.lm_layers=2"]``.
+        baselines_on_relabelled: train the constant pose and ACT on the relabel stage's split too. Off by
+            default: they read no expert feedback, and the relabelled failures' answers (the verified
+            successes nearest the learned experts' candidates) are more scattered than the builder's, which
+            cost ACT 13 points on the demo's scenes (docs/evaluation.md); on the build's split each
+            baseline is at its strongest.
     """
 
     steps: int = 800
@@ -29,6 +34,7 @@ class TrainStageConfig:
     constant_steps: int = 150
     act_steps: int = 800
     scvla_args: list[str] | None = None
+    baselines_on_relabelled: bool = False
 
 
 def _act_command(root: str, repo_id: str, out: Path, steps: int, batch_size: int) -> list[str]:
@@ -87,7 +93,8 @@ def _headline(result: dict[str, Any], ctx: RunContext) -> str:
 def run(cfg: TrainStageConfig, ctx: RunContext) -> dict[str, Any]:
     """Train SC-VLA (fast and slow prompts), the constant pose and ACT on the train split.
 
-    The split is the relabel stage's when it ran (the test-time experts' candidates), else the build's.
+    SC-VLA's split is the relabel stage's when it ran (the test-time experts' candidates), else the build's;
+    the baselines train on the build's (``baselines_on_relabelled``).
     """
     import shutil
 
@@ -99,19 +106,20 @@ def run(cfg: TrainStageConfig, ctx: RunContext) -> dict[str, Any]:
     relabelled = ctx.results.get("relabel") or {}
     data = relabelled if relabelled.get("train_root") else build
     root, repo_id = data["train_root"], data["train_repo_id"]
-    print(
-        f"  training data: {root}"
-        + (" (relabelled by the cross-fitted experts)" if data is relabelled else "")
-    )
+    base = data if cfg.baselines_on_relabelled else build
+    base_root, base_repo_id = base["train_root"], base["train_repo_id"]
+    note = " (relabelled by the cross-fitted experts)" if data is relabelled else ""
+    print(f"  SC-VLA's data: {root}{note}; the baselines': {base_root}")
     here = ctx.stage_dir("train")
-    out: dict[str, Any] = {"dataset_root": str(root)}
+    out: dict[str, Any] = {"dataset_root": str(root), "baselines_dataset_root": str(base_root)}
     runs = [
         ("scvla", cfg.steps, lambda o: train_command(
             root, repo_id, o, cfg.steps, cfg.batch_size, extra_args=[
                 f"--policy.image_size={build['image_size']}", *(cfg.scvla_args or [])])),
         ("constant", cfg.constant_steps, lambda o: train_command(
-            root, repo_id, o, cfg.constant_steps, cfg.batch_size, policy_type="scvla_constant")),
-        ("act", cfg.act_steps, lambda o: _act_command(root, repo_id, o, cfg.act_steps, cfg.batch_size)),
+            base_root, base_repo_id, o, cfg.constant_steps, cfg.batch_size, policy_type="scvla_constant")),
+        ("act", cfg.act_steps, lambda o: _act_command(
+            base_root, base_repo_id, o, cfg.act_steps, cfg.batch_size)),
     ]  # fmt: skip
     for name, steps, make_cmd in runs:
         if steps <= 0:
