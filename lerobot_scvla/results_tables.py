@@ -27,7 +27,7 @@ from lerobot_scvla.results_file import ResultsFile, RunResult, paired_difference
 MARKER = re.compile(
     r"(<!-- results-table: (?P<path>[^ >]+(?: [^ >]+)*) -->\n)(?P<body>.*?)(<!-- /results-table -->)", re.S
 )
-SETTING_ORDER = ("policy", "attempts", "correction", "experts", "expert_selection", "note")
+SETTING_ORDER = ("policy", "attempts", "data", "correction", "experts", "expert_selection", "note")
 
 
 def _settings(run: RunResult) -> str:

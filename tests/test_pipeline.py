@@ -148,6 +148,9 @@ def test_demo_runs_its_stages(tmp_path, render_device):
 
     results = ResultsFile.load(summary["evaluate"]["results_file"])
     assert [r.name for r in results.runs] == list(runs) and results.reference == "Experts x2"
+    data = {r.name: r.settings.get("data") for r in results.runs}
+    assert data["ACT (LeRobot)"] == data["constant pose"] == "build"
+    assert data["SC-VLA fast"] == data[model] == "relabelled" and data["Experts x2"] is None
     for run in results.runs:
         assert len(run.episodes) == 4 and run.settings["attempts"] in (1, 2), run.name
         assert sum(e.success for e in run.episodes) == round(run.success * 4), run.name

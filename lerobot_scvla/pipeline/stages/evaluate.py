@@ -243,13 +243,15 @@ def _rows(
     """The table's rows, in order: single-attempt rows, then the rows with ``n + 1`` attempts."""
     n = cfg.max_corrections
     budget = EnvFlags(**{**fast.__dict__, "max_attempts": n + 1})
+    data = {"data": _training_data(train.get("dataset_root"), build)}
+    base_data = {"data": _training_data(train.get("baselines_dataset_root"), build)}
     one = {"attempts": 1}
     rows: list[EvalRow] = []
     if "constant" in train:
-        rows.append(EvalRow("constant pose", {"policy": "scvla_constant", **one},
+        rows.append(EvalRow("constant pose", {"policy": "scvla_constant", **one, **base_data},
                             [f"--policy.path={train['constant']['checkpoint']}"], fast))  # fmt: skip
     if "act" in train:
-        rows.append(EvalRow("ACT (LeRobot)", {"policy": "act", **one},
+        rows.append(EvalRow("ACT (LeRobot)", {"policy": "act", **one, **base_data},
                             [f"--policy.path={train['act']['checkpoint']}"], fast))  # fmt: skip
     experts_args = ["--policy.type=scvla_experts", f"--policy.expert_path={expert_path}"]
     if expert_path:
@@ -258,7 +260,7 @@ def _rows(
         ))  # fmt: skip
     ckpt = train.get("scvla", {}).get("checkpoint")
     if ckpt:
-        rows.append(EvalRow("SC-VLA fast", {"policy": "scvla", **one},
+        rows.append(EvalRow("SC-VLA fast", {"policy": "scvla", **one, **data},
                             [f"--policy.path={ckpt}", "--policy.slow.max_corrections=0"], fast))  # fmt: skip
     if n <= 0:
         return rows
@@ -272,11 +274,11 @@ def _rows(
         ))  # fmt: skip
     if cfg.equal_budget and ckpt:
         rows.append(EvalRow(
-            f"Fast x{n + 1}", {"policy": "scvla", **attempts, "note": "fast prompt resampled (T=1)"},
+            f"Fast x{n + 1}", {"policy": "scvla", **attempts, **data, "note": "fast prompt resampled (T=1)"},
             [*slow_base, "--policy.ablations.slow_system=fast_resample"], budget, logged=True,
         ))  # fmt: skip
         rows.append(EvalRow(
-            f"Fast-then-Experts x{n + 1}", {"policy": "scvla", **attempts, "experts": expert},
+            f"Fast-then-Experts x{n + 1}", {"policy": "scvla", **attempts, **data, "experts": expert},
             [*slow_base, "--policy.ablations.slow_system=fast_then_experts"], budget, logged=True,
         ))  # fmt: skip
     if not ckpt:
@@ -288,12 +290,17 @@ def _rows(
         for selection in selections if mode == cfg.correct_with[0] else selections[:1]:
             label = f"SC-VLA fast+slow x{n}, {mode} correction"
             label += "" if selection == cfg.expert_selection else f", {selection} experts"
-            settings = {"policy": "scvla", **attempts, "correction": mode, "experts": expert,
+            settings = {"policy": "scvla", **attempts, **data, "correction": mode, "experts": expert,
                         "expert_selection": selection}  # fmt: skip
             args = [*slow_base, f"--policy.ablations.correct_with={mode}",
                     f"--policy.ablations.expert_selection={selection}"]  # fmt: skip
             rows.append(EvalRow(label, settings, args, budget, logged=True))
     return rows
+
+
+def _training_data(root: str | None, build: dict[str, Any]) -> str:
+    """``build`` (the builder's split) or ``relabelled`` (the relabel stage's), from a train stage's root."""
+    return "build" if not root or root == build["train_root"] else "relabelled"
 
 
 def _write_results(
