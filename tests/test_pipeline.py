@@ -232,7 +232,12 @@ def test_demo_on_real_partnet_objects(tmp_path, render_device):
     assert summary["build"]["assets"] == str(PARTNET_DEV)
     assert set(summary["build"]["categories"]) == {"StorageFurniture", "Box"}
     assert summary["oracle"]["min_success"] >= 0.9 and "Door" in summary["oracle"]["per_category"]
-    assert set(summary["train"]) - {"seconds"} == {"scvla"}
+    assert {k for k, v in summary["train"].items() if isinstance(v, dict)} == {"scvla"}
+    relabelled = summary["relabel"]  # the fold experts relabel the real objects' failures too
+    assert (
+        relabelled["folds"] == 2 and sum(relabelled["failures_per_fold"]) == relabelled["stats"]["failures"]
+    )
+    assert summary["train"]["dataset_root"] == relabelled["train_root"]
     rows = [k for k, v in summary["evaluate"].items() if isinstance(v, dict) and "success" in v]
     assert rows == ["Experts (scvla_experts)", "SC-VLA fast", "SC-VLA fast+slow x1, model correction"]
     fast = summary["evaluate"]["SC-VLA fast"]
@@ -276,3 +281,26 @@ def test_rows_run_in_parallel_keep_their_order_and_a_failure_stops_the_rest():
     with pytest.raises(RuntimeError, match="lerobot-eval failed"):
         _in_parallel(fails, 8, 2, lambda i, r: None)
     assert len(started) < 8  # the rows not yet started were cancelled
+
+
+def test_experts_stage_names_the_fix_when_one_fold_holds_every_object(tmp_path, monkeypatch):
+    from types import SimpleNamespace
+
+    from lerobot_scvla.experts import position_data, train_position
+    from lerobot_scvla.pipeline.stages import experts
+
+    samples = [SimpleNamespace(fold=0, scene=("Box", "train", i)) for i in range(3)]
+    monkeypatch.setattr(position_data, "load_position_samples", lambda *a, **k: samples)
+    trained: list[int] = []
+
+    def fake_train(cfg, samples=None, on_step=None):
+        trained.append(len(samples))
+        return train_position.TrainResult(Path(cfg.output_dir), 1.0, 0.5, {}, 0.0)
+
+    monkeypatch.setattr(train_position, "train_position_expert", fake_train)
+    ctx = RunContext(tmp_path, results={"build": {"train_repo_id": "local/x", "train_root": str(tmp_path)}})
+    with pytest.raises(ValueError, match=r"fold 0.*--experts\.folds=0"):
+        experts.run(experts.ExpertsStageConfig(steps=2, folds=2), ctx)
+    assert trained == [3]  # the test-time expert trained on every scene; fold 0's expert had none
+    with pytest.raises(ValueError, match="experts.folds=1"):
+        experts.ExpertsStageConfig(folds=1)

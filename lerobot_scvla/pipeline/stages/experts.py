@@ -88,6 +88,12 @@ def run(cfg: ExpertsStageConfig, ctx: RunContext) -> dict[str, Any]:
             eval_every=max(1, cfg.steps),
         )
         kept = [s for s in samples if s.fold != holdout] if holdout >= 0 else samples
+        if not kept:
+            raise ValueError(
+                f"Every train scene's object is in cross-fitting fold {holdout}, so its fold expert has "
+                f"nothing to learn from ({len(samples)} scenes; folds go by object shape). Build scenes of "
+                "more objects, or pass --experts.folds=0 to train on the builder's candidates."
+            )
         with progress(cfg.steps, name, "step") as bar:
             result = train_position_expert(tcfg, samples=kept, on_step=bar.update)
         val = {k: round(float(v), 3) for k, v in result.val.items()}
