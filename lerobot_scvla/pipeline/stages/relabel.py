@@ -44,6 +44,8 @@ def run(cfg: RelabelStageConfig, ctx: RunContext) -> dict[str, Any]:
     import json
     import time
 
+    from lerobot.datasets.lerobot_dataset import LeRobotDatasetMetadata
+
     from dataset_builders.relabel import RelabelConfig, relabel_dataset
     from lerobot_scvla.build_info import BUILD_INFO
     from lerobot_scvla.pipeline.console import progress
@@ -60,12 +62,13 @@ def run(cfg: RelabelStageConfig, ctx: RunContext) -> dict[str, Any]:
         return {}
     start = time.time()
     root = ctx.stage_dir("relabel") / "train"
+    repo_id = build["train_repo_id"] + "_relabelled"
     with progress(int(build["train_frames"]), "relabel", "frame") as bar:
         relabel_dataset(
             RelabelConfig(
                 src_repo_id=build["train_repo_id"],
                 src_root=build["train_root"],
-                repo_id=build["train_repo_id"] + "_relabelled",
+                repo_id=repo_id,
                 root=str(root),
                 experts="learned",
                 fold_expert_paths=list(paths),
@@ -76,11 +79,11 @@ def run(cfg: RelabelStageConfig, ctx: RunContext) -> dict[str, Any]:
         )
     record = json.loads((root / BUILD_INFO).read_text())
     stats = record["relabel_stats"]
-    frames = json.loads((root / "meta" / "info.json").read_text())["total_frames"]
+    frames = LeRobotDatasetMetadata(repo_id, root=root).total_frames
     print(f"  relabelled {stats}; failures per fold {record['cross_fit']['failures_per_fold']}; {root}")
     return {
         "train_root": str(root),
-        "train_repo_id": build["train_repo_id"] + "_relabelled",
+        "train_repo_id": repo_id,
         "train_frames": int(frames),
         "folds": len(paths),
         "failures_per_fold": record["cross_fit"]["failures_per_fold"],
