@@ -206,8 +206,8 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--sizes", default="600,2400,9600", help="train frames per point")
     parser.add_argument("--steps", default="800,2400", help="training lengths (optimizer steps, batch 8)")
-    parser.add_argument("--seen_scenes", type=int, default=20, help="held-out shapes per training category")
-    parser.add_argument("--unseen_scenes", type=int, default=10, help="scenes per unseen category")
+    parser.add_argument("--seen_scenes", type=int, default=34, help="held-out shapes per training category")
+    parser.add_argument("--unseen_scenes", type=int, default=20, help="scenes per unseen category")
     parser.add_argument("--output_dir", default="outputs/fast_scaling")
     parser.add_argument(
         "--results_prefix", default="", help="writes <prefix>_seen.json, <prefix>_unseen.json"
