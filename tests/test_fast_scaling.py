@@ -2,22 +2,17 @@
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import pytest
 
 from lerobot_scvla.results_file import EpisodeOutcome, ResultsFile, RunResult
 from lerobot_scvla.results_tables import render_table
-
-REPO = Path(__file__).resolve().parents[1]
+from tests.conftest import load_example
 
 
 def _module():
-    spec = importlib.util.spec_from_file_location("fast_scaling", REPO / "examples" / "fast_scaling.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_example("fast_scaling")
 
 
 def _point(path: Path, outcomes: list[bool], scenes: dict, commit: str = "c0") -> None:

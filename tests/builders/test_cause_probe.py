@@ -2,20 +2,15 @@
 
 from __future__ import annotations
 
-import importlib.util
 import json
-from pathlib import Path
 
 import pytest
 
-REPO = Path(__file__).resolve().parents[2]
+from tests.conftest import load_example
 
 
 def _probe():
-    spec = importlib.util.spec_from_file_location("cause_probe", REPO / "examples" / "cause_probe.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+    return load_example("cause_probe")
 
 
 def test_channels_of_each_variant():
