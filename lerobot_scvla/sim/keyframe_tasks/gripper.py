@@ -283,13 +283,13 @@ class FloatingGripper:
             self._set_arm_targets(np.concatenate([p, euler]))
             self.step(1, on_step)
             steps += 1
-        result = self._error(goal, tolerance, angle_tolerance_deg)
+        result = self.error_to(goal, tolerance, angle_tolerance_deg)
         for _ in range(settle_steps):
             if result.arrived:
                 break
             self.step(1, on_step)
             steps += 1
-            result = self._error(goal, tolerance, angle_tolerance_deg)
+            result = self.error_to(goal, tolerance, angle_tolerance_deg)
         return MoveResult(result.arrived, result.position_error, result.angle_error_deg, steps)
 
     # ---------------------------------------------------------------------------------------- internals
@@ -309,7 +309,8 @@ class FloatingGripper:
         rot = Rotation.from_euler("ZYX", [yaw, pitch, roll]).as_matrix() @ TOOL_FLIP
         return sapien.Pose([x, y, z], quat_from_matrix(rot))
 
-    def _error(self, goal: NDArray[np.float64], tolerance: float, angle_deg: float) -> MoveResult:
+    def error_to(self, goal: NDArray[np.float64], tolerance: float, angle_deg: float) -> MoveResult:
+        """How far the tool is now from the ``(4, 4)`` world pose ``goal``, and whether within tolerance."""
         now = pose_matrix(self.tool_pose)
         dp = float(np.linalg.norm(now[:3, 3] - goal[:3, 3]))
         cos = (np.trace(now[:3, :3].T @ goal[:3, :3]) - 1.0) / 2.0

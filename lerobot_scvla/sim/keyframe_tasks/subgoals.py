@@ -17,8 +17,6 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-import numpy as np
-
 from lerobot_scvla.sim.keyframe_tasks.demonstrator import Keyframe7
 from lerobot_scvla.sim.keyframe_tasks.keyframe_world import KeyframeWorld
 from lerobot_scvla.sim.keyframe_tasks.physics import pose_matrix
@@ -102,13 +100,9 @@ def check_subgoal(
         target = push_target(plan, index, float(task.geometry.start_angle))
         reached = task.success() if last else joint <= target + PUSH_SLACK
     else:
-        tool = pose_matrix(world.gripper.tool_pose)
         goal = plan[index]
-        off = float(np.linalg.norm(tool[:3, 3] - goal.position))
-        cos = (np.trace(goal.rotation.T @ tool[:3, :3]) - 1.0) / 2.0
-        turn = float(np.degrees(np.arccos(np.clip(cos, -1.0, 1.0))))
-        gripper_ok = world.gripper.is_closed != goal.gripper_open
-        reached = arrived and off <= MOVE_TOLERANCE and turn <= MOVE_TOLERANCE_DEG and gripper_ok
+        there = world.gripper.error_to(pose_matrix(goal.pose), MOVE_TOLERANCE, MOVE_TOLERANCE_DEG)
+        reached = arrived and there.arrived and world.gripper.is_closed != goal.gripper_open
     return SubgoalCheck(role, bool(reached), bool(arrived), float(joint_before), float(joint), grasping)
 
 
