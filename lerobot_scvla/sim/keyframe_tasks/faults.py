@@ -27,8 +27,8 @@ from enum import StrEnum
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from lerobot_scvla.sim.keyframe_tasks.demonstrator import Keyframe7
-from lerobot_scvla.sim.keyframe_tasks.keyframe_world import KeyframeWorld, demonstrator_keyframes
+from lerobot_scvla.sim.keyframe_tasks.demonstrator import Keyframe7, demonstrate
+from lerobot_scvla.sim.keyframe_tasks.keyframe_world import KeyframeWorld
 from lerobot_scvla.sim.keyframe_tasks.subgoals import SubgoalCheck, check_subgoal
 
 
@@ -121,20 +121,19 @@ def run_with_fault(
             not show the fault alone).
         IndexError: when the demonstration has no keyframe ``index``.
     """
-    plan = demonstrator_keyframes(task, seed)
+    loaded = world.load(task, seed)
+    plan = demonstrate(loaded)  # from the loaded task's own ground truth
     if not 0 <= index < len(plan):
         raise IndexError(f"{task} seed {seed} has keyframes 0..{len(plan) - 1}, not {index}.")
-    world.load(task, seed)
-    assert world.task is not None
     for k in range(index):
-        before = world.task.joint_value
+        before = loaded.joint_value
         check = check_subgoal(world, plan, k, world.execute(plan[k]), before)
         if not check.reached:
             raise RuntimeError(
                 f"{task} seed {seed}: the demonstrator's keyframe {k} ({plan[k].label}) failed."
             )
     executed = faulty_keyframe(plan[index], fault, rng)
-    before = world.task.joint_value
+    before = loaded.joint_value
     arrived = world.execute(executed)
     check = check_subgoal(world, plan, index, arrived, before)
     rest: bool | None = None
