@@ -102,6 +102,51 @@ class FaultSample:
         return not self.check.reached
 
 
+def replay_demo(world: KeyframeWorld, task: str, seed: int, index: int) -> list[Keyframe7]:
+    """Loads the task and runs the demonstrator's keyframes ``0 .. index - 1``; returns the whole plan.
+
+    Raises:
+        RuntimeError: when one of those keyframes misses its own sub-goal (a fault after it would not be
+            the only thing wrong).
+        IndexError: when the demonstration has no keyframe ``index``.
+    """
+    loaded = world.load(task, seed)
+    plan = demonstrate(loaded)  # from the loaded task's own ground truth
+    if not 0 <= index < len(plan):
+        raise IndexError(f"{task} seed {seed} has keyframes 0..{len(plan) - 1}, not {index}.")
+    for k in range(index):
+        before = loaded.joint_value
+        check = check_subgoal(world, plan, k, world.execute(plan[k]), before)
+        if not check.reached:
+            raise RuntimeError(
+                f"{task} seed {seed}: the demonstrator's keyframe {k} ({plan[k].label}) failed."
+            )
+    return plan
+
+
+def execute_fault(
+    world: KeyframeWorld,
+    plan: list[Keyframe7],
+    index: int,
+    fault: KeyframeFault | str,
+    rng: np.random.Generator,
+) -> tuple[Keyframe7, SubgoalCheck]:
+    """Runs keyframe ``index`` of ``plan`` with one fault drawn from ``rng``; returns it and its sub-goal."""
+    executed = faulty_keyframe(plan[index], fault, rng)
+    before = world.joint_value
+    arrived = world.execute(executed)
+    return executed, check_subgoal(world, plan, index, arrived, before)
+
+
+def finish_demo(world: KeyframeWorld, plan: list[Keyframe7], start: int) -> bool:
+    """Runs ``plan[start:]`` from the state the world is in (stopping at success); returns the success."""
+    for keyframe in plan[start:]:
+        if world.success():
+            break
+        world.execute(keyframe)
+    return world.success()
+
+
 def run_with_fault(
     world: KeyframeWorld,
     task: str,
@@ -121,30 +166,11 @@ def run_with_fault(
             not show the fault alone).
         IndexError: when the demonstration has no keyframe ``index``.
     """
-    loaded = world.load(task, seed)
-    plan = demonstrate(loaded)  # from the loaded task's own ground truth
-    if not 0 <= index < len(plan):
-        raise IndexError(f"{task} seed {seed} has keyframes 0..{len(plan) - 1}, not {index}.")
-    for k in range(index):
-        before = loaded.joint_value
-        check = check_subgoal(world, plan, k, world.execute(plan[k]), before)
-        if not check.reached:
-            raise RuntimeError(
-                f"{task} seed {seed}: the demonstrator's keyframe {k} ({plan[k].label}) failed."
-            )
-    executed = faulty_keyframe(plan[index], fault, rng)
-    before = loaded.joint_value
-    arrived = world.execute(executed)
-    check = check_subgoal(world, plan, index, arrived, before)
-    rest: bool | None = None
-    if continue_demo:
-        for keyframe in plan[index + 1 :]:
-            if world.success():
-                break
-            world.execute(keyframe)
-        rest = world.success()
+    plan = replay_demo(world, task, seed, index)
+    executed, check = execute_fault(world, plan, index, fault, rng)
+    rest = finish_demo(world, plan, index + 1) if continue_demo else None
     return FaultSample(task, seed, index, KeyframeFault(fault), executed, plan[index], check, rest)
 
 
-__all__ = ["POSITION_OFFSET", "ROTATION_OFFSET", "FaultSample", "KeyframeFault", "faulty_keyframe",
-           "run_with_fault"]  # fmt: skip
+__all__ = ["POSITION_OFFSET", "ROTATION_OFFSET", "FaultSample", "KeyframeFault", "execute_fault",
+           "faulty_keyframe", "finish_demo", "replay_demo", "run_with_fault"]  # fmt: skip
