@@ -33,7 +33,8 @@ class FailureCause(IntEnum):
     """Why an attempt failed (``observation.attempt.cause``).
 
     ``OTHER`` (touched the right part within 30° and still failed) is kept in the data but is not a class the
-    model answers.
+    model answers. ``GRIPPER`` (a keyframe's gripper command was wrong: a missed grasp) labels the keyframe
+    tasks' fault samples (``scvla-build-keyframe-faults``); the cause prompt does not answer it yet.
     """
 
     NONE = 0
@@ -41,6 +42,7 @@ class FailureCause(IntEnum):
     ROTATION = 2
     BOTH = 3
     OTHER = 4
+    GRIPPER = 5
 
     @property
     def word(self) -> str:

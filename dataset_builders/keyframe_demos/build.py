@@ -1,58 +1,24 @@
 """``scvla-build-keyframe-demos``' job: shards of demonstrations, merged into one LeRobotDataset.
 
-1. A finished dataset at ``root`` with the same generation parameters is returned as it is; any other
-   existing folder needs ``--overwrite=true``.
-2. Every shard (one task, ``episodes_per_shard`` consecutive episode seeds) is recorded in
-   ``<work>/tmp/<shard>.<pid>``, finalized, and renamed to ``<work>/shards/<shard>`` with its
-   ``shard_info.json``, so a folder under ``shards/`` is always complete and a rerun skips it. A work folder
-   of other parameters is discarded (its shards are not this build's).
-3. The shards are merged in order with LeRobot's ``aggregate_datasets`` (through a temporary folder and a
-   rename), the build record goes to ``meta/scvla_build.json`` and the work folder is removed.
-
-A kill at any moment loses at most the shard in flight: rerun the same command.
+The shards and their resumable merge are :mod:`dataset_builders.keyframe_shards`'; a shard here is one
+task's ``episodes_per_shard`` demonstrations, one LeRobot episode each. A kill at any moment loses at most the
+shard in flight: rerun the same command.
 """
 
 from __future__ import annotations
 
-import json
-import logging
 import os
-import shutil
 import time
 from pathlib import Path
 from typing import Any
 
 from tqdm import tqdm
 
-from dataset_builders.build import aggregate_into
 from dataset_builders.keyframe_demos.config import BuildKeyframeDemosConfig
 from dataset_builders.keyframe_demos.record import demo_features, record_episode
-from lerobot_scvla.build_info import BUILD_INFO, read_build_info
-from lerobot_scvla.dataset_io import write_json_atomic
+from dataset_builders.keyframe_shards import build_task_shards, publish_shard, shard_name
 
-logger = logging.getLogger(__name__)
-
-PARAMS_FILE = "params.json"
-SHARD_INFO = "shard_info.json"
 ROBOT_TYPE = "scvla_floating_gripper"
-
-
-def shard_name(task: str, start: int) -> str:
-    """``close_box-000025``."""
-    return f"{task}-{start:06d}"
-
-
-def _open_work_dir(cfg: BuildKeyframeDemosConfig, work: Path) -> None:
-    params = json.loads(json.dumps(cfg.generation_params()))
-    path = work / PARAMS_FILE
-    if work.exists() and (not path.is_file() or json.loads(path.read_text()) != params):
-        logger.info("Discarding %s: its shards were made with other parameters.", work)
-        shutil.rmtree(work)
-    (work / "shards").mkdir(parents=True, exist_ok=True)
-    shutil.rmtree(work / "tmp", ignore_errors=True)
-    (work / "tmp").mkdir()
-    if not path.is_file():
-        write_json_atomic(path, params)
 
 
 def build_shard(
@@ -91,14 +57,9 @@ def build_shard(
         info["frames"] += len(demo.frames)
     env.close()
     info["seconds"] = round(time.perf_counter() - t0, 1)
-    if dataset is None:
-        tmp.mkdir(parents=True, exist_ok=True)  # a shard of failures only: its info, no dataset
-    else:
+    if dataset is not None:
         dataset.finalize()
-    write_json_atomic(tmp / SHARD_INFO, info)
-    final = work / "shards" / name
-    shutil.rmtree(final, ignore_errors=True)
-    os.replace(tmp, final)
+    publish_shard(tmp, work, name, info)
     return info
 
 
@@ -109,40 +70,7 @@ def build_keyframe_demos(cfg: BuildKeyframeDemosConfig) -> Path:
         FileExistsError: if ``root`` holds something else and ``--overwrite`` is off.
         RuntimeError: if no demonstration succeeded (nothing to write).
     """
-    root = cfg.output_root()
-    params = json.loads(json.dumps(cfg.generation_params()))
-    if root.exists():
-        old = read_build_info(root)
-        if old is not None and old.get("params") == params:
-            logger.info("%s already holds this build; nothing to do.", root)
-            return root
-        if not cfg.overwrite:
-            raise FileExistsError(
-                f"{root} exists with other contents; pass --overwrite=true to replace it, or another --root."
-            )
-    work = cfg.resolved_work_dir()
-    _open_work_dir(cfg, work)
-    shards = cfg.shards()
-    done = {p.name for p in (work / "shards").iterdir() if (p / SHARD_INFO).is_file()}
-    todo = [s for s in shards if shard_name(s[0], s[1]) not in done]
-    with tqdm(total=sum(s[2] for s in todo), desc="demonstrations", unit="episode") as bar:
-        for task, start, count in todo:
-            build_shard(cfg, task, start, count, work, bar)
-    infos = [json.loads((work / "shards" / shard_name(t, s) / SHARD_INFO).read_text()) for t, s, _ in shards]
-    sources = [work / "shards" / shard_name(t, s) for t, s, _ in shards]
-    sources = [p for p in sources if (p / "meta" / "info.json").is_file()]
-    if not sources:
-        raise RuntimeError(f"No demonstration succeeded ({cfg.tasks}); nothing to write.")
-    merged = aggregate_into(cfg.repo_id, sources, work / "merged")
-    record = build_record(cfg, infos)
-    write_json_atomic(merged / BUILD_INFO, record)
-    if root.exists():
-        shutil.rmtree(root)
-    root.parent.mkdir(parents=True, exist_ok=True)
-    os.replace(merged, root)
-    shutil.rmtree(work, ignore_errors=True)
-    logger.info("Wrote %s: %s", root, record["summary"])
-    return root
+    return build_task_shards(cfg, build_shard, build_record, "demonstrations")
 
 
 def build_record(cfg: BuildKeyframeDemosConfig, infos: list[dict[str, Any]]) -> dict[str, Any]:

@@ -14,24 +14,21 @@ DEFAULT_REPO_ID = "local/scvla_keyframe_demos"
 
 
 @dataclass
-class BuildKeyframeDemosConfig:
-    """``scvla-build-keyframe-demos``: scripted keyframe demonstrations, one frame per keyframe.
-
-    The paper's Appendix F trains on 100 demonstrations per task; so does the default.
+class KeyframeTaskShardsConfig:
+    """What every keyframe-task builder reads: which tasks and seeds, the images, the output and its shards.
 
     Attributes:
         task: ``all`` or comma-separated task names (``close_box,take_usb_out``).
         episodes_per_task: demonstrations per task (the env's ``train`` split, episode seeds
             ``first_episode`` ..).
         first_episode: the first episode seed (task seed = the split's base + this).
-        split: ``train`` (default) or ``test`` (only to inspect the test scenes; never train on them).
+        split: ``train`` (default) or ``test`` (held-out scenes: to evaluate on, never to train on).
         image_size: the front image's square size (the policy's ``image_size``).
         pose_frame: ``camera`` (the env's default) or ``world``: the frame of the action and the state.
         episodes_per_shard: demonstrations per shard (the unit a killed build loses).
         repo_id: the dataset's repo id.
         root: its local folder (default: LeRobot's cache folder of ``repo_id``).
         work_dir: the shards' folder (default: ``<root>.build``; removed after the merge).
-        keep_failed: also keep demonstrations that did not succeed (default: dropped, and counted).
         overwrite: replace an existing dataset with other parameters.
     """
 
@@ -45,7 +42,6 @@ class BuildKeyframeDemosConfig:
     repo_id: str = DEFAULT_REPO_ID
     root: str | None = None
     work_dir: str | None = None
-    keep_failed: bool = False
     overwrite: bool = False
 
     def __post_init__(self) -> None:
@@ -108,3 +104,17 @@ class BuildKeyframeDemosConfig:
             data.pop(key)
         data["tasks"] = self.tasks
         return data
+
+
+@dataclass
+class BuildKeyframeDemosConfig(KeyframeTaskShardsConfig):
+    """``scvla-build-keyframe-demos``: scripted keyframe demonstrations, one frame per keyframe.
+
+    The paper's Appendix F trains on 100 demonstrations per task; so does the default. The flags are
+    :class:`KeyframeTaskShardsConfig`'s and:
+
+    Attributes:
+        keep_failed: also keep demonstrations that did not succeed (default: dropped, and counted).
+    """
+
+    keep_failed: bool = False
