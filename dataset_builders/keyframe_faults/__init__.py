@@ -1,0 +1,1 @@
+"""``scvla-build-keyframe-faults``: perturbed keyframe demonstrations, labelled by the simulator."""

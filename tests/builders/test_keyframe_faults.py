@@ -1,0 +1,168 @@
+"""``scvla-build-keyframe-faults``: every keyframe clean and with each fault, labelled by the simulator.
+
+The slow tests build two seeds of ``take_usb_out`` with the position and gripper faults at 64 px (killed
+after the first shard, then resumed), and check every frame against the demonstrator and against an
+independent physics-only run of the same fault (:func:`run_with_fault`).
+"""
+
+from __future__ import annotations
+
+import json
+import subprocess
+
+import numpy as np
+import pytest
+
+from dataset_builders.keyframe_faults.config import BuildKeyframeFaultsConfig
+from dataset_builders.keyframe_faults.record import FAULT_CAUSES, failure_id, fault_rng
+from lerobot_scvla import keys
+from lerobot_scvla.schema import FailureCause
+from lerobot_scvla.sim.keyframe_tasks.faults import KeyframeFault
+from lerobot_scvla.sim.keyframe_tasks.tasks import TASK_NAMES
+from tests.conftest import venv_command
+
+SIZE = 64
+REPO = "local/kf_faults_test"
+
+
+def _cfg(root, **kw) -> BuildKeyframeFaultsConfig:
+    args = {"task": "take_usb_out", "episodes_per_task": 2, "episodes_per_shard": 1, "image_size": SIZE,
+            "faults": "gripper,position", "root": str(root), "repo_id": REPO}  # fmt: skip
+    return BuildKeyframeFaultsConfig(**{**args, **kw})
+
+
+def test_config_orders_the_faults_and_names_the_bad_flag():
+    cfg = BuildKeyframeFaultsConfig(faults="gripper,position", draws=2)
+    assert cfg.fault_kinds == [KeyframeFault.POSITION, KeyframeFault.GRIPPER]
+    assert {"faults", "draws", "tasks"} <= set(cfg.generation_params())
+    with pytest.raises(ValueError, match="wobble"):
+        BuildKeyframeFaultsConfig(faults="position,wobble")
+    with pytest.raises(ValueError, match="draws"):
+        BuildKeyframeFaultsConfig(draws=0)
+    with pytest.raises(ValueError, match="open_drawer"):
+        BuildKeyframeFaultsConfig(task="open_drawer")
+
+
+def test_the_cli_rejects_a_bad_fault_in_one_line():
+    proc = subprocess.run([venv_command("scvla-build-keyframe-faults"), "--faults=wobble"],
+                          capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert proc.returncode == 2
+    assert "wobble" in proc.stderr and "Traceback" not in proc.stderr
+
+
+def test_failure_ids_are_unique_over_tasks_seeds_keyframes_faults_and_draws():
+    ids = {
+        failure_id(task, seed, k, fault, draw)
+        for task in TASK_NAMES
+        for seed in (0, 1, 999_999, 1_000_000, 2**24 - 1)
+        for k in range(16)
+        for fault in KeyframeFault
+        for draw in range(10)
+    }
+    assert len(ids) == len(TASK_NAMES) * 5 * 16 * len(KeyframeFault) * 10
+    assert min(ids) >= 0 and max(ids) < 2**63
+
+
+@pytest.fixture(scope="module")
+def fault_dataset(tmp_path_factory, render_device):
+    """A finished 2-seed build, made by resuming a build killed after its first shard."""
+    import dataset_builders.keyframe_faults.build as build
+
+    root = tmp_path_factory.mktemp("kff") / "faults"
+    cfg = _cfg(root)
+    real = build.build_shard
+    calls: list[int] = []
+
+    def dies_after_one(*args, **kwargs):
+        if calls:
+            raise KeyboardInterrupt("killed")
+        calls.append(args[2])
+        return real(*args, **kwargs)
+
+    build.build_shard = dies_after_one
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            build.build_keyframe_faults(cfg)
+    finally:
+        build.build_shard = real
+    assert [p.name for p in (cfg.resolved_work_dir() / "shards").iterdir()] == ["take_usb_out-000000"]
+    resumed: list[int] = []
+
+    def counting(*args, **kwargs):
+        resumed.append(args[2])
+        return real(*args, **kwargs)
+
+    build.build_shard = counting
+    try:
+        assert build.build_keyframe_faults(cfg) == root
+    finally:
+        build.build_shard = real
+    assert resumed == [1]  # the finished shard is kept
+    return root
+
+
+@pytest.mark.slow
+@pytest.mark.render
+def test_frames_hold_the_demonstrator_the_fault_and_the_simulators_verdict(fault_dataset):
+    from lerobot.datasets.lerobot_dataset import LeRobotDataset
+
+    from lerobot_scvla.sim.keyframe_tasks.codec import encode_keyframe
+    from lerobot_scvla.sim.keyframe_tasks.faults import run_with_fault
+    from lerobot_scvla.sim.keyframe_tasks.keyframe_world import KeyframeWorld, demonstrator_keyframes
+
+    ds = LeRobotDataset(REPO, root=fault_dataset)
+    record = json.loads((fault_dataset / "meta" / "scvla_build.json").read_text())
+    row = record["per_task"]["take_usb_out"]
+    assert row["kept"] == 2 and ds.meta.total_episodes == len(ds) == row["frames"]
+    assert row["clean"] == 8 and row["faulty"] == 16  # 4 keyframes before success x (1 clean + 2 faults)
+    physics = KeyframeWorld(render=False)
+    lost_ids = []
+    for i in range(len(ds)):
+        f = ds[i]
+        seed, k = int(f["keyframe.task_seed"]), int(f["keyframe.index"])
+        fault_code = int(f["keyframe.fault"])
+        ext = f[keys.EXTRINSICS].numpy().reshape(3, 4)
+        demo = encode_keyframe(demonstrator_keyframes("take_usb_out", seed)[k], "camera", ext)
+        action, executed = f[keys.ACTION].numpy(), f["keyframe.executed"].numpy()
+        np.testing.assert_allclose(action, demo, atol=1e-5)  # the answer is always the demonstrator's
+        assert f["task"] == "take the usb stick out of the computer"
+        rest = int(f["keyframe.rest_succeeds"])
+        if fault_code == FailureCause.NONE:
+            np.testing.assert_allclose(executed, action, atol=1e-6)
+            assert rest == 1 and int(f["keyframe.subgoal_reached"]) == 1 and int(f[keys.FAILURE_ID]) == -1
+            continue
+        fault = next(kf for kf, cause in FAULT_CAUSES.items() if cause == fault_code)
+        if fault is KeyframeFault.POSITION:
+            assert 0.02 - 1e-4 <= np.linalg.norm(executed[:3] - action[:3]) <= 0.05 + 1e-4
+            np.testing.assert_allclose(executed[3:], action[3:], atol=1e-5)
+        else:
+            np.testing.assert_allclose(executed[:9], action[:9], atol=1e-6)
+            assert executed[9] == 1.0 - action[9]
+        sample = run_with_fault(physics, "take_usb_out", seed, k, fault,
+                                fault_rng("take_usb_out", seed, k, fault, 0), continue_demo=True)  # fmt: skip
+        assert int(f["keyframe.subgoal_reached"]) == int(sample.check.reached)
+        assert rest == int(sample.rest_succeeds)
+        retry, backup = int(f["keyframe.retry_succeeds"]), int(f["keyframe.backup_succeeds"])
+        if rest:
+            assert int(f[keys.FAILURE_ID]) == -1 and retry == backup == -1
+        else:
+            lost_ids.append(int(f[keys.FAILURE_ID]))
+            assert retry in (0, 1) and backup in ((0, 1) if k > 0 else (-1,))
+        if k == 2 and fault is KeyframeFault.GRIPPER:  # a missed grasp: lost, and grasping again saves it
+            assert rest == 0 and retry == 1
+        front, end = f[keys.FRONT], f[keys.END_STATE]
+        assert tuple(end.shape) == (3, SIZE, SIZE) and float((front - end).abs().max()) > 0
+    assert lost_ids and len(set(lost_ids)) == len(lost_ids) and min(lost_ids) >= 0
+    assert record["summary"].startswith("take_usb_out 2/2 seeds: 16 faulty keyframes")
+
+
+@pytest.mark.slow
+@pytest.mark.render
+def test_a_rerun_returns_the_finished_build_and_other_flags_need_overwrite(fault_dataset):
+    from dataset_builders.keyframe_faults.build import build_keyframe_faults
+
+    before = (fault_dataset / "meta" / "info.json").stat().st_mtime_ns
+    assert build_keyframe_faults(_cfg(fault_dataset)) == fault_dataset
+    assert (fault_dataset / "meta" / "info.json").stat().st_mtime_ns == before
+    with pytest.raises(FileExistsError, match="overwrite"):
+        build_keyframe_faults(_cfg(fault_dataset, draws=2))
