@@ -99,6 +99,9 @@ def build_task_shards(
             raise FileExistsError(
                 f"{root} exists with other contents; pass --overwrite=true to replace it, or another --root."
             )
+    import datasets
+
+    datasets.disable_progress_bars()  # one per saved episode otherwise, under the build's own bar
     work = cfg.resolved_work_dir()
     open_work_dir(cfg, work)
     shards = cfg.shards()

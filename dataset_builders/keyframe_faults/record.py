@@ -17,8 +17,11 @@ runs before the task succeeds gives
 Every frame: ``observation.images.front`` before keyframe ``k`` and ``observation.images.end_state`` after
 it, the state before it (tool pose, finger opening), the camera, the demonstrator's keyframe ``k`` as the
 ``action`` (the fast system's answer and the correction's), the executed keyframe, and the simulator's
-facts (``docs/contracts.md``, "Keyframe fault datasets"). One frame per LeRobot episode, as in every
-SC-VLA sample dataset.
+facts (``docs/contracts.md``, "Keyframe fault datasets"). The slow system's label is in the schema's
+columns: ``observation.attempt.pose`` is the executed keyframe's pose, ``observation.attempt.success`` says
+whether the task still finishes uncorrected (``keyframe.rest_succeeds``: a keyframe that leaves the task on
+track is "done" even if it missed its own sub-goal) and ``observation.attempt.cause`` is the fault of a
+keyframe that does not. One frame per LeRobot episode, as in every SC-VLA sample dataset.
 """
 
 from __future__ import annotations
@@ -37,7 +40,8 @@ from dataset_builders.keyframe_demos.record import (
 )
 from dataset_builders.keyframes.write import ACTION_NAMES
 from lerobot_scvla import keys
-from lerobot_scvla.schema import FailureCause
+from lerobot_scvla.pose import POSE_DIM
+from lerobot_scvla.schema import FailureCause, dataset_features
 from lerobot_scvla.sim.keyframe_tasks.codec import KEYFRAME_ACTION_DIM, encode_keyframe
 from lerobot_scvla.sim.keyframe_tasks.demonstrator import Keyframe7
 from lerobot_scvla.sim.keyframe_tasks.faults import KeyframeFault, execute_fault, finish_demo, replay_demo
@@ -62,16 +66,19 @@ FAULT_CAUSES = {
 """A fault's code in ``keyframe.fault``: its :class:`~lerobot_scvla.schema.FailureCause` (0 for clean)."""
 
 
+SCHEMA_KEYS = (keys.FRONT, keys.END_STATE, keys.INTRINSICS, keys.EXTRINSICS, keys.ATTEMPT_POSE,
+               keys.ATTEMPT_SUCCESS, keys.ATTEMPT_CAUSE, keys.FAILURE_ID)  # fmt: skip
+"""The features shared with SC-VLA's sample datasets (:func:`lerobot_scvla.schema.dataset_features`), so the
+policy's processor renders the slow system's prompts from these frames as from any other."""
+
+
 def fault_features(image_size: int) -> dict[str, dict[str, Any]]:
     """The dataset's features (``docs/contracts.md``, "Keyframe fault datasets")."""
-    image = {"dtype": "image", "shape": (image_size, image_size, 3), "names": ["height", "width", "channels"]}
+    schema = dataset_features(image_size)
     one = {"dtype": "int64", "shape": (1,), "names": None}
     return {
-        keys.FRONT: dict(image),
-        keys.END_STATE: dict(image),
+        **{key: schema[key] for key in SCHEMA_KEYS},
         keys.OBS_STATE: {"dtype": "float32", "shape": (len(STATE_NAMES),), "names": STATE_NAMES},
-        keys.INTRINSICS: {"dtype": "float32", "shape": (9,), "names": None},
-        keys.EXTRINSICS: {"dtype": "float32", "shape": (12,), "names": None},
         keys.ACTION: {"dtype": "float32", "shape": (KEYFRAME_ACTION_DIM,), "names": ACTION_NAMES},
         KEYFRAME_EXECUTED: {"dtype": "float32", "shape": (KEYFRAME_ACTION_DIM,), "names": ACTION_NAMES},
         **{
@@ -86,7 +93,6 @@ def fault_features(image_size: int) -> dict[str, dict[str, Any]]:
                 KEYFRAME_REST,
                 KEYFRAME_RETRY,
                 KEYFRAME_BACKUP,
-                keys.FAILURE_ID,
             )
         },  # fmt: skip
     }
@@ -140,6 +146,9 @@ def _frame(
 ) -> dict[str, Any]:
     front, state = before
     ext = world.extrinsics
+    done = bool(facts[KEYFRAME_REST])
+    cause = FailureCause.NONE if done else FailureCause(int(facts[KEYFRAME_FAULT]))
+    executed_action = encode_keyframe(executed, pose_frame, ext)
     return {
         keys.FRONT: front,
         keys.END_STATE: end_state,
@@ -147,7 +156,10 @@ def _frame(
         keys.INTRINSICS: world.intrinsics.reshape(-1).astype(np.float32),
         keys.EXTRINSICS: ext.reshape(-1).astype(np.float32),
         keys.ACTION: encode_keyframe(plan[index], pose_frame, ext),
-        KEYFRAME_EXECUTED: encode_keyframe(executed, pose_frame, ext),
+        KEYFRAME_EXECUTED: executed_action,
+        keys.ATTEMPT_POSE: executed_action[:POSE_DIM].copy(),
+        keys.ATTEMPT_SUCCESS: _scalar(done),
+        keys.ATTEMPT_CAUSE: _scalar(cause.value),
         KEYFRAME_INDEX: _scalar(index),
         KEYFRAME_ROLE: _scalar(ROLES.index(keyframe_role(plan[index].label))),
         **{name: _scalar(value) for name, value in facts.items()},

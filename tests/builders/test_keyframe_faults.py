@@ -127,6 +127,10 @@ def test_frames_hold_the_demonstrator_the_fault_and_the_simulators_verdict(fault
         np.testing.assert_allclose(action, demo, atol=1e-5)  # the answer is always the demonstrator's
         assert f["task"] == "take the usb stick out of the computer"
         rest = int(f["keyframe.rest_succeeds"])
+        # the slow system's label, in the schema's columns: done = the task still finishes uncorrected
+        np.testing.assert_allclose(f[keys.ATTEMPT_POSE].numpy(), executed[:9], atol=1e-6)
+        assert int(f[keys.ATTEMPT_SUCCESS]) == rest
+        assert int(f[keys.ATTEMPT_CAUSE]) == (FailureCause.NONE if rest else fault_code)
         if fault_code == FailureCause.NONE:
             np.testing.assert_allclose(executed, action, atol=1e-6)
             assert rest == 1 and int(f["keyframe.subgoal_reached"]) == 1 and int(f[keys.FAILURE_ID]) == -1
