@@ -10,8 +10,11 @@ free generation usable for comparison).
 
 Inference (``select_action``): on an episode's first attempt (``observation.attempt.index`` 0 or absent) the
 fast prompt; on later attempts :meth:`lerobot_scvla.policy.slow_system.SlowSystem.step` (detection -> cause ->
-experts -> correction). Answers are decoded with the grammars (:mod:`lerobot_scvla.policy.decoding`). The
-output is the normalized pose; a NaN row means "stop" and becomes the stop pose in the post-processor.
+experts -> correction). On keyframe tasks (a 7-DoF action and ``observation.keyframe.index``) the fast prompt
+gives every keyframe and the slow system checks each one after it ran
+(:mod:`lerobot_scvla.policy.keyframe_slow_system`). Answers are decoded with the grammars
+(:mod:`lerobot_scvla.policy.decoding`). The output is the normalized pose; a NaN row means "stop" and becomes
+the stop pose in the post-processor.
 
 Checkpoints are LeRobot's (``config.json`` + ``model.safetensors``, which holds the backbone, the policy's own
 LoRA adapters and the EMA) plus the backbone's assets (the tokenizer file), written by ``_save_pretrained``
@@ -38,6 +41,7 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from torch import Tensor
 
 from lerobot_scvla import keys
+from lerobot_scvla import pose as pose_lib
 from lerobot_scvla.experts.factory import make_expert
 from lerobot_scvla.policy.answer_loss import answer_metrics, soft_bin_loss
 from lerobot_scvla.policy.backbones import asset_files, make_backbone
@@ -52,6 +56,7 @@ from lerobot_scvla.policy.decoding import (
 from lerobot_scvla.policy.distillation import ReferenceModel, distillation_loss
 from lerobot_scvla.policy.ema import ParameterEMA
 from lerobot_scvla.policy.ewc import EWCPenalty
+from lerobot_scvla.policy.keyframe_slow_system import KeyframeMemory, KeyframeSlowSystem
 from lerobot_scvla.policy.processor_steps import PROMPTS
 from lerobot_scvla.policy.processor_tokenizer import (
     ANSWER_GENERATED,
@@ -403,6 +408,7 @@ class SCVLAPolicy(PreTrainedPolicy):
         """Clears the per-episode slow-system state (LeRobot calls it when envs reset)."""
         self._episodes: dict[int, EpisodeState] = {}
         self._fast_gripper: dict[int, float] = {}
+        self._keyframes: dict[int, KeyframeMemory] = {}
 
     def episode_state(self, env_index: int) -> EpisodeState | None:
         """The slow system's memory of env ``env_index``'s episode (``None`` before its first attempt)."""
@@ -458,6 +464,8 @@ class SCVLAPolicy(PreTrainedPolicy):
 
     def _decide(self, batch: dict[str, Any], i: int) -> np.ndarray:
         """Env ``i``'s pose: the fast system on the first attempt, :meth:`SlowSystem.step` on later ones."""
+        if self.config.with_gripper and keys.OBS_KEYFRAME_INDEX in batch:
+            return self._decide_keyframe(batch, i)
         start = time.perf_counter()
         attempt = batch_int(batch.get(keys.OBS_ATTEMPT_INDEX), i, 0)
         self._check_attempt_budget(batch_int(batch.get(keys.OBS_ATTEMPT_MAX), i, 0))
@@ -476,6 +484,45 @@ class SCVLAPolicy(PreTrainedPolicy):
         if self.rollout_log is not None:
             self.rollout_log.record(batch, i, attempt, system, trace, pose, time.perf_counter() - start)
         return pose
+
+    def _decide_keyframe(self, batch: dict[str, Any], i: int) -> np.ndarray:
+        """Env ``i``'s next keyframe: the slow system's correction after a keyframe it rejects, else fast.
+
+        See :mod:`lerobot_scvla.policy.keyframe_slow_system`.
+
+        Raises:
+            ValueError: when the slow system is not the keyframe one (``--policy.ablations.slow_system``).
+        """
+        start = time.perf_counter()
+        index = batch_int(batch.get(keys.OBS_KEYFRAME_INDEX), i, 0)
+        trace = self.slow_system.begin()
+        memory = self._keyframes.get(i)
+        if index <= 0 or memory is None:
+            memory = self._keyframes[i] = KeyframeMemory()
+        front = batch[self.config.front_key][i]
+        action, system = None, "fast"
+        if memory.front is not None and memory.action is not None and self.config.slow.max_corrections > 0:
+            if not isinstance(self.slow_system, KeyframeSlowSystem):
+                raise ValueError(
+                    "Keyframe tasks take --policy.ablations.slow_system=model (detection, cause and "
+                    f"correction after every keyframe), not {self.config.ablations.slow_system!r}; "
+                    "--policy.slow.max_corrections=0 runs the fast system alone."
+                )
+            obs = self.slow_observation(batch, i, attempt=index)
+            obs.images = {prompts.FRONT_IMAGE: memory.front, prompts.END_STATE_IMAGE: front}
+            obs.executed_pose = obs.normalizer.unnormalize(memory.action[: pose_lib.POSE_DIM])
+            decision = self.slow_system.after_keyframe(obs, memory)
+            trace.decision = decision.reason
+            if decision.action is not None:
+                action, system = decision.action, self.slow_system.name
+        if action is None:
+            reason = trace.decision
+            action = self._fast_pose(batch, i, trace)
+            trace.decision = f"{reason}; fast keyframe" if reason else trace.decision
+        memory.front, memory.action = front.detach().clone(), np.asarray(action, np.float64).copy()
+        if self.rollout_log is not None:
+            self.rollout_log.record(batch, i, index, system, trace, action, time.perf_counter() - start)
+        return action
 
     def _check_attempt_budget(self, budget: int) -> None:
         corrections = self.config.slow.max_corrections

@@ -33,7 +33,7 @@ from lerobot.processor import ProcessorStep, ProcessorStepRegistry
 from lerobot_scvla import keys
 from lerobot_scvla import pose as pose_lib
 from lerobot_scvla.policy.text import pose_text, prompts
-from lerobot_scvla.schema import ANSWERED_CAUSES, FailureCause
+from lerobot_scvla.schema import FailureCause
 
 # Keys the pre-processor adds (observation.* so LeRobot's converters keep them).
 POSE_SCALE = "observation.scvla.pose_scale"
@@ -292,11 +292,18 @@ class PromptStep(SameFeaturesStep):
     At inference (no ``action``) only prompts are rendered; the policy renders the correction prompt itself
     from its experts' candidates.
 
+    Keyframe frames (``keyframes``: a 7-DoF action, ``scvla-build-keyframe-faults``) ask detection whether
+    the task can still finish after the keyframe, answer the cause among position, rotation and gripper, and
+    correct without an expert candidate (the answer is the demonstrator's keyframe).
+
     Attributes:
         end_state_key: the end-state image (its presence enables detection and cause).
+        keyframes: render the keyframe prompts. Turned on by the first training action of 10 floats (a
+            9-float checkpoint fine-tuned on a keyframe dataset saves a processor that renders them).
     """
 
     end_state_key: str = keys.END_STATE
+    keyframes: bool = False
 
     @override
     def __call__(self, transition: EnvTransition) -> EnvTransition:
@@ -308,6 +315,10 @@ class PromptStep(SameFeaturesStep):
         tasks = _tasks(comp, batch)
         action = transition.get(TransitionKey.ACTION)
         has_action = isinstance(action, torch.Tensor)
+        if has_action and action.shape[-1] == pose_lib.POSE_DIM + 1:
+            self.keyframes = True
+        keyframe = self.keyframes
+        causes = prompts.answered_causes(keyframe)
         action_bins = quantize_tensor(action.reshape(batch, -1)) if has_action else None
         attempt = obs.get(ATTEMPT_POSE_NORMALIZED)
         attempt_bins = quantize_tensor(attempt) if isinstance(attempt, torch.Tensor) else None
@@ -329,16 +340,21 @@ class PromptStep(SameFeaturesStep):
                 labelled = success is not None
                 failed = labelled and success[i] == 0
                 frame_cause = FailureCause(cause[i]) if cause is not None and failed else None
-                answerable = frame_cause in ANSWERED_CAUSES
+                answerable = frame_cause in causes
                 families[prompts.DETECT] = {
-                    "text": prompts.render_detect_prompt(task, attempt_bins[i]),
+                    "text": prompts.render_detect_prompt(task, attempt_bins[i], keyframe),
                     "answer": prompts.detect_answer(success[i] == 1) if labelled else None,
                 }
                 families[prompts.CAUSE] = {
-                    "text": prompts.render_cause_prompt(task, attempt_bins[i]),
-                    "answer": prompts.cause_answer(frame_cause) if answerable else None,
+                    "text": prompts.render_cause_prompt(task, attempt_bins[i], keyframe),
+                    "answer": prompts.cause_answer(frame_cause, keyframe) if answerable else None,
                 }
-                if answerable and action_bins is not None and cand_bins is not None and cand_valid[i]:
+                if keyframe and answerable and action_bins is not None:
+                    families[prompts.CORRECT] = {
+                        "text": prompts.render_keyframe_correct_prompt(task, attempt_bins[i], frame_cause),
+                        "answer": prompts.pose_answer(action_bins[i]),
+                    }
+                elif answerable and action_bins is not None and cand_bins is not None and cand_valid[i]:
                     families[prompts.CORRECT] = {
                         "text": prompts.render_correct_prompt(
                             task, attempt_bins[i], frame_cause, cand_bins[i, cand_index[i]]
@@ -376,7 +392,7 @@ class PromptStep(SameFeaturesStep):
 
     @override
     def get_config(self) -> dict[str, Any]:
-        return {"end_state_key": self.end_state_key}
+        return {"end_state_key": self.end_state_key, "keyframes": self.keyframes}
 
 
 @ProcessorStepRegistry.register(name="scvla_stop_pose")

@@ -85,7 +85,9 @@ class TokenizePromptsStep(SameFeaturesStep):
     trust_remote_code: bool = False
     revision: str = ""
     tokenizer: Any = None
-    _grammars: dict[tuple[str, int], CompiledGrammar] = field(default_factory=dict, init=False, repr=False)
+    _grammars: dict[tuple[str, int], list[CompiledGrammar]] = field(
+        default_factory=dict, init=False, repr=False
+    )
     _fingerprint: str = field(default="", init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -104,9 +106,9 @@ class TokenizePromptsStep(SameFeaturesStep):
         self._grammars = {}
         for with_gripper in (False, True):
             for family, grammar in prompts.family_grammars(with_gripper).items():
-                key = (family, len(grammar.slots))
-                if key not in self._grammars:
-                    self._grammars[key] = CompiledGrammar.compile(grammar, self.tokenizer)
+                compiled = self._grammars.setdefault((family, len(grammar.slots)), [])
+                if all(c.grammar != grammar for c in compiled):
+                    compiled.append(CompiledGrammar.compile(grammar, self.tokenizer))
         self._fingerprint = str(self.tokenizer.fingerprint)
 
     def answer_ids(self, family: str, values: list[str]) -> tuple[list[int], list[bool]]:
@@ -115,14 +117,18 @@ class TokenizePromptsStep(SameFeaturesStep):
         Raises:
             ValueError: if no answer grammar of ``family`` has ``len(values)`` slots.
         """
-        grammar = self._grammars.get((family, len(values)))
-        if grammar is None:
+        grammars = self._grammars.get((family, len(values)))
+        if grammars is None:
             sizes = sorted(n for f, n in self._grammars if f == family)
             raise ValueError(
                 f"A {family!r} answer has {len(values)} values; its grammars take {sizes} "
                 "(the action's width decides: 9 floats, or 10 with the gripper)."
             )
-        return grammar.answer_ids(values)
+        # the first grammar whose slots take the values (the keyframe cause adds "gripper")
+        for compiled in grammars:
+            if all(v in slot.options for v, slot in zip(values, compiled.grammar.slots, strict=True)):
+                return compiled.answer_ids(values)
+        return grammars[0].answer_ids(values)  # raises, naming the value the grammar does not take
 
     @property
     def fingerprint(self) -> str:

@@ -61,6 +61,8 @@ class SlowSettings:
         constrained_decoding: whether answers carry their probability
             (``--policy.ablations.constrained_decoding``).
         resample_temperature: the fast prompt's sampling temperature of ``fast_resample``.
+        keyframes: the keyframe prompts (a 7-DoF action): detection asks whether the task can still
+            finish, the cause may be the gripper (:mod:`lerobot_scvla.policy.keyframe_slow_system`).
     """
 
     max_corrections: int = 3
@@ -69,6 +71,7 @@ class SlowSettings:
     correct_with: str = "model"
     constrained_decoding: bool = True
     resample_temperature: float = 1.0
+    keyframes: bool = False
 
     @classmethod
     def from_config(cls, config: SCVLAConfig) -> SlowSettings:
@@ -80,6 +83,7 @@ class SlowSettings:
             correct_with=config.ablations.correct_with,
             constrained_decoding=config.ablations.constrained_decoding,
             resample_temperature=config.ablations.resample_temperature,
+            keyframes=config.with_gripper,
         )
 
 
@@ -309,7 +313,8 @@ class ModelSlowSystem(SelfCorrection):
 
         Recorded in the trace's scores as ``detect.p_yes``; an unparsable free answer counts as 0.
         """
-        text = prompts.render_detect_prompt(obs.task, obs.normalizer.bins(executed_pose))
+        bins = obs.normalizer.bins(executed_pose)
+        text = prompts.render_detect_prompt(obs.task, bins, self.settings.keyframes)
         result = self._ask(prompts.DETECT, text, obs)
         if not result.parsed:
             p_yes = 0.0
@@ -325,10 +330,11 @@ class ModelSlowSystem(SelfCorrection):
 
     @override
     def cause(self, obs: SlowObservation, executed_pose: NDArray[np.float64]) -> FailureCause:
-        text = prompts.render_cause_prompt(obs.task, obs.normalizer.bins(executed_pose))
+        bins = obs.normalizer.bins(executed_pose)
+        text = prompts.render_cause_prompt(obs.task, bins, self.settings.keyframes)
         result = self._ask(prompts.CAUSE, text, obs)
-        if not result.parsed:
-            return FailureCause.BOTH
+        if not result.parsed:  # every expert (articulated tasks), or the most common keyframe fault
+            return FailureCause.POSITION if self.settings.keyframes else FailureCause.BOTH
         return FailureCause.from_word(result.values[0])  # type: ignore[index]
 
     @override
@@ -462,6 +468,10 @@ def make_slow_system(config: SCVLAConfig, model: PromptModel, expert: Expert) ->
     """
     name = config.ablations.slow_system
     settings = SlowSettings.from_config(config)
+    if name == "model" and settings.keyframes:
+        from lerobot_scvla.policy.keyframe_slow_system import KeyframeSlowSystem
+
+        return KeyframeSlowSystem(model, expert, settings)
     if name == "model":
         return ModelSlowSystem(model, expert, settings)
     if name == "oracle_gated":

@@ -36,9 +36,11 @@ def test_each_family_sees_only_its_inputs():
         }.items()
     }
     assert params[prompts.FAST] == ["task"]
-    assert params[prompts.DETECT] == ["task", "executed_bins"]
-    assert params[prompts.CAUSE] == ["task", "executed_bins"]
+    assert params[prompts.DETECT] == ["task", "executed_bins", "keyframe"]  # keyframe: which question
+    assert params[prompts.CAUSE] == ["task", "executed_bins", "keyframe"]
     assert params[prompts.CORRECT] == ["task", "failed_bins", "cause", "candidate_bins"]
+    keyframe_correct = list(inspect.signature(prompts.render_keyframe_correct_prompt).parameters)
+    assert keyframe_correct == ["task", "failed_bins", "cause"]
     assert prompts.FAMILY_IMAGES[prompts.FAST] == ("front",)
     assert prompts.FAMILY_IMAGES[prompts.CORRECT] == ("front",)
     assert set(prompts.FAMILY_IMAGES[prompts.DETECT]) == {"front", "end_state"}
@@ -71,3 +73,24 @@ def test_bad_inputs_are_named():
         prompts.render_detect_prompt("open the drawer", [0] * 8)
     with pytest.raises(ValueError, match="empty"):
         prompts.render_fast_prompt("  ")
+
+
+def test_keyframe_prompts_ask_whether_the_task_can_still_finish_and_take_the_gripper_cause():
+    bins = pose_text.quantize(np.linspace(-1, 1, 9))
+    detect = prompts.render_detect_prompt("close the box", bins, keyframe=True)
+    assert "Can the robot still close the box from here?" in detect
+    assert "Is the box closed?" in prompts.render_detect_prompt("close the box", bins)
+    cause = prompts.render_cause_prompt("close the box", bins, keyframe=True)
+    assert "position, rotation, or gripper" in cause
+    assert prompts.cause_answer(FailureCause.GRIPPER, keyframe=True) == ["gripper"]
+    assert prompts.parse_cause("gripper", keyframe=True) is FailureCause.GRIPPER
+    with pytest.raises(ValueError, match="gripper"):
+        prompts.cause_answer(FailureCause.GRIPPER)  # not a cause of the articulated tasks
+    with pytest.raises(ValueError, match="both"):
+        prompts.cause_answer(FailureCause.BOTH, keyframe=True)  # a keyframe fault is one at a time
+    correct = prompts.render_keyframe_correct_prompt("unplug the charger", bins, FailureCause.GRIPPER)
+    assert "because of a gripper error" in correct and pose_text.render_pose_phrase(bins) in correct
+    assert "expert" not in correct
+    grammars = prompts.family_grammars(with_gripper=True)
+    assert grammars[prompts.CAUSE].slots[0].options == ("position", "rotation", "gripper")
+    assert prompts.family_grammars()[prompts.CAUSE].slots[0].options == ("position", "rotation", "both")

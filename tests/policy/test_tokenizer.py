@@ -8,7 +8,7 @@ from lerobot_scvla.policy.tokenizer import TOKENIZER_FILE, WordTokenizer, defaul
 
 # The default vocabulary's fingerprint. If it changes, old checkpoints still load their own saved vocabulary,
 # but a fresh policy's ids differ: update it deliberately (it follows the prompt templates' words).
-GOLDEN_FINGERPRINT = "798d382759a050a4db9396217eb53e7dc1d3cabfe088f60b865d3c21540e2f5a"
+GOLDEN_FINGERPRINT = "969d03737f3182b623568568fbf8d77a87d7df7ca9bd19e920c9f31918f8ca58"
 
 
 def test_vocabulary_is_deterministic_and_has_single_token_bins():
@@ -17,7 +17,7 @@ def test_vocabulary_is_deterministic_and_has_single_token_bins():
     assert WordTokenizer.default().fingerprint == tok.fingerprint == GOLDEN_FINGERPRINT
     for b in range(pose_text.BIN_MIN, pose_text.BIN_MAX + 1):
         assert len(tok.encode(str(b))) == 1
-    for word in ("yes", "no", "position", "rotation", "both"):
+    for word in ("yes", "no", "position", "rotation", "both", "gripper"):
         assert len(tok.encode(word)) == 1
 
 

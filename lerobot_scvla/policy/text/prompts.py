@@ -59,12 +59,28 @@ CORRECT_TEMPLATE = (
     "Predict the corrected contact point and orientation for {task}."
 )
 GENERIC_QUESTION_TEMPLATE = "Is the task {task} done?"
+KEYFRAME_QUESTION_TEMPLATE = "Can the robot still {task} from here?"
+KEYFRAME_CAUSE_TEMPLATE = (
+    "{executed} It put the task off track. Was the failure caused by position, rotation, or the gripper? "
+    "Please answer position, rotation, or gripper."
+)
+KEYFRAME_CORRECT_TEMPLATE = (
+    "The keyframe where the {failed} put the task off track because of {cause}. "
+    "Predict the corrected keyframe for {task}."
+)
+"""Keyframe tasks (a 7-DoF action): detection asks whether the task can still finish after a keyframe, not
+whether it is done; the cause may be the gripper; the correction is the model's own keyframe (no expert
+candidate: which experts serve a two-finger grasp is not settled, docs/contracts.md)."""
 
 YES = "yes"
 NO = "no"
 DETECT_GRAMMAR: AnswerGrammar = choice_grammar("detection", (YES, NO))
 CAUSE_WORDS: tuple[str, ...] = tuple(c.word for c in ANSWERED_CAUSES)
 CAUSE_GRAMMAR: AnswerGrammar = choice_grammar("cause", CAUSE_WORDS)
+KEYFRAME_CAUSES = (FailureCause.POSITION, FailureCause.ROTATION, FailureCause.GRIPPER)
+"""The causes of a keyframe fault the model answers (the fault builder applies one fault at a time)."""
+KEYFRAME_CAUSE_WORDS: tuple[str, ...] = tuple(c.word for c in KEYFRAME_CAUSES)
+KEYFRAME_CAUSE_GRAMMAR: AnswerGrammar = choice_grammar("cause", KEYFRAME_CAUSE_WORDS)
 POSE_GRAMMAR: AnswerGrammar = pose_text.POSE_ANSWER_GRAMMAR
 
 FAMILY_GRAMMARS: dict[str, AnswerGrammar] = {
@@ -81,13 +97,14 @@ def family_grammars(with_gripper: bool = False) -> dict[str, AnswerGrammar]:
     if not with_gripper:
         return dict(FAMILY_GRAMMARS)
     pose = pose_text.POSE_GRIPPER_ANSWER_GRAMMAR
-    return {**FAMILY_GRAMMARS, FAST: pose, CORRECT: pose}
+    return {**FAMILY_GRAMMARS, FAST: pose, CAUSE: KEYFRAME_CAUSE_GRAMMAR, CORRECT: pose}
 
 
 CAUSE_PHRASES: dict[FailureCause, str] = {
     FailureCause.POSITION: "a position error",
     FailureCause.ROTATION: "a rotation error",
     FailureCause.BOTH: "position and rotation errors",
+    FailureCause.GRIPPER: "a gripper error",
 }
 EXPERT_NAMES: dict[FailureCause, str] = {
     FailureCause.POSITION: "position",
@@ -145,22 +162,37 @@ def render_fast_prompt(task: str) -> str:
     return FAST_TEMPLATE.format(task=_check_task(task))
 
 
-def render_detect_prompt(task: str, executed_bins: Sequence[int] | NDArray[np.int64]) -> str:
-    """Failure detection: the executed pose in words and the task's yes/no question."""
-    return DETECT_TEMPLATE.format(
-        executed=executed_pose_sentence(executed_bins), question=task_question(task)
-    )
+def render_detect_prompt(
+    task: str, executed_bins: Sequence[int] | NDArray[np.int64], keyframe: bool = False
+) -> str:
+    """Failure detection: the executed pose in words and the yes/no question.
+
+    The question is the task's (``Is the drawer open?``), or with ``keyframe`` whether the task can still be
+    finished (``Can the robot still close the box from here?``).
+    """
+    question = KEYFRAME_QUESTION_TEMPLATE.format(task=_check_task(task)) if keyframe else task_question(task)
+    return DETECT_TEMPLATE.format(executed=executed_pose_sentence(executed_bins), question=question)
 
 
-def render_cause_prompt(task: str, executed_bins: Sequence[int] | NDArray[np.int64]) -> str:
-    """Failure cause: position, rotation or both."""
-    return CAUSE_TEMPLATE.format(executed=executed_pose_sentence(executed_bins), task=_check_task(task))
+def render_cause_prompt(
+    task: str, executed_bins: Sequence[int] | NDArray[np.int64], keyframe: bool = False
+) -> str:
+    """Failure cause: position, rotation or both (with ``keyframe``: position, rotation or the gripper)."""
+    template = KEYFRAME_CAUSE_TEMPLATE if keyframe else CAUSE_TEMPLATE
+    return template.format(executed=executed_pose_sentence(executed_bins), task=_check_task(task))
 
 
-def _answered_cause(cause: FailureCause | int | str) -> FailureCause:
+def answered_causes(keyframe: bool = False) -> tuple[FailureCause, ...]:
+    """The causes the model answers: :data:`ANSWERED_CAUSES`, or :data:`KEYFRAME_CAUSES` for keyframes."""
+    return KEYFRAME_CAUSES if keyframe else ANSWERED_CAUSES
+
+
+def _answered_cause(cause: FailureCause | int | str, keyframe: bool = False) -> FailureCause:
     value = FailureCause.from_word(cause) if isinstance(cause, str) else FailureCause(int(cause))
-    if value not in ANSWERED_CAUSES:
-        raise ValueError(f"Cause {value.word!r} is not one the model answers ({', '.join(CAUSE_WORDS)}).")
+    allowed = answered_causes(keyframe)
+    if value not in allowed:
+        words = ", ".join(c.word for c in allowed)
+        raise ValueError(f"Cause {value.word!r} is not one the model answers ({words}).")
     return value
 
 
@@ -181,6 +213,17 @@ def render_correct_prompt(
     )
 
 
+def render_keyframe_correct_prompt(
+    task: str, failed_bins: Sequence[int] | NDArray[np.int64], cause: FailureCause | int | str
+) -> str:
+    """A keyframe's correction: the keyframe that put the task off track and its cause -> a new keyframe."""
+    return KEYFRAME_CORRECT_TEMPLATE.format(
+        failed=pose_text.render_pose_phrase(_bins(failed_bins)),
+        cause=CAUSE_PHRASES[_answered_cause(cause, keyframe=True)],
+        task=_check_task(task),
+    )
+
+
 def pose_answer(bins: Sequence[int] | NDArray[np.int64]) -> list[str]:
     """The slot values of a pose answer (the fast and correction families).
 
@@ -197,9 +240,9 @@ def detect_answer(success: bool) -> list[str]:
     return [YES if success else NO]
 
 
-def cause_answer(cause: FailureCause | int | str) -> list[str]:
-    """``["position"]``, ``["rotation"]`` or ``["both"]``."""
-    return [_answered_cause(cause).word]
+def cause_answer(cause: FailureCause | int | str, keyframe: bool = False) -> list[str]:
+    """``["position"]``, ``["rotation"]`` or ``["both"]`` (with ``keyframe``: or ``["gripper"]``)."""
+    return [_answered_cause(cause, keyframe).word]
 
 
 def render_answer(family: str, values: Sequence[str]) -> str:
@@ -213,9 +256,10 @@ def parse_detect(text: str) -> bool:
     return DETECT_GRAMMAR.parse(text.strip())[0] == YES
 
 
-def parse_cause(text: str) -> FailureCause:
-    """``position`` / ``rotation`` / ``both`` -> :class:`FailureCause`."""
-    return FailureCause.from_word(CAUSE_GRAMMAR.parse(text.strip())[0])
+def parse_cause(text: str, keyframe: bool = False) -> FailureCause:
+    """``position`` / ``rotation`` / ``both`` (with ``keyframe``: ``gripper``) -> :class:`FailureCause`."""
+    grammar = KEYFRAME_CAUSE_GRAMMAR if keyframe else CAUSE_GRAMMAR
+    return FailureCause.from_word(grammar.parse(text.strip())[0])
 
 
 def template_texts() -> tuple[str, ...]:
@@ -227,6 +271,9 @@ def template_texts() -> tuple[str, ...]:
         CAUSE_TEMPLATE,
         CORRECT_TEMPLATE,
         GENERIC_QUESTION_TEMPLATE,
+        KEYFRAME_QUESTION_TEMPLATE,
+        KEYFRAME_CAUSE_TEMPLATE,
+        KEYFRAME_CORRECT_TEMPLATE,
         pose_text.POSE_ANSWER_TEMPLATE,
         *CAUSE_PHRASES.values(),
         *EXPERT_NAMES.values(),
@@ -235,6 +282,7 @@ def template_texts() -> tuple[str, ...]:
         YES,
         NO,
         *CAUSE_WORDS,
+        *KEYFRAME_CAUSE_WORDS,
     )
 
 
@@ -248,7 +296,10 @@ __all__ = [
     "FAMILY_GRAMMARS",
     "FAMILY_IMAGES",
     "FAST",
+    "KEYFRAME_CAUSES",
+    "KEYFRAME_CAUSE_GRAMMAR",
     "POSE_GRAMMAR",
+    "answered_causes",
     "cause_answer",
     "detect_answer",
     "family_grammars",
@@ -260,6 +311,7 @@ __all__ = [
     "render_correct_prompt",
     "render_detect_prompt",
     "render_fast_prompt",
+    "render_keyframe_correct_prompt",
     "task_question",
     "template_texts",
 ]

@@ -1,0 +1,101 @@
+"""The keyframe tasks' slow system: after every keyframe, detection; after a "no", its cause and a new one.
+
+A keyframe task (``sapien_keyframes``, a 7-DoF action) is a sequence: nothing is restored after a keyframe,
+and most faulty keyframes are harmless (the next absolute keyframe recovers them; docs/keyframe_tasks.md).
+So after every keyframe the policy asks its own model, on the view before the keyframe, the view after it and
+the keyframe it sent, whether **the task can still be finished from here** (detection, trained on
+``scvla-build-keyframe-faults``' labels). On "yes" the fast system predicts the next keyframe from the view
+now. On "no" it asks the cause (position, rotation or the gripper) and the correction prompt (the failed
+keyframe and its cause, on the view before it) for the corrected keyframe, which is sent instead: the fault
+dataset's answer is the demonstrator's keyframe, valid from wherever the failed one left the part.
+
+Each correction spends one keyframe of the episode's budget (the env's ``keyframe.max``: the demonstrator's
+count + 3). ``--policy.slow.max_corrections`` caps the corrections per episode; with ``0`` the policy is the
+fast system alone on the same budget (the equal-budget Fast row). No expert is asked: which experts serve a
+two-finger grasp is not settled (docs/contracts.md).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+from numpy.typing import NDArray
+
+from lerobot_scvla.policy.slow_system import ModelSlowSystem, SlowObservation
+from lerobot_scvla.policy.text import pose_text, prompts
+from lerobot_scvla.rollout_log import CORRECTION
+from lerobot_scvla.schema import FailureCause
+
+ON_TRACK = "on track"
+"""The trace's decision when detection says the task can still finish (the fast system goes on)."""
+
+
+@dataclass
+class KeyframeMemory:
+    """What the policy keeps of one env's episode between keyframes.
+
+    Attributes:
+        front: the view the last keyframe started from (the model's image tensor), or ``None``.
+        action: the last keyframe sent, normalized (the pose and the gripper), or ``None``.
+        corrections: corrections sent so far this episode.
+    """
+
+    front: torch.Tensor | None = None
+    action: NDArray[np.float64] | None = None
+    corrections: int = 0
+
+
+@dataclass
+class KeyframeDecision:
+    """The decision after one keyframe: a corrected keyframe, or ``None`` (the fast system's next one)."""
+
+    action: NDArray[np.float64] | None
+    reason: str
+
+
+class KeyframeSlowSystem(ModelSlowSystem):
+    """Detection, cause and correction of keyframes, asked of the policy's model (see the module docstring).
+
+    It keeps :class:`ModelSlowSystem`'s attempt-based :meth:`step` for envs with attempts.
+    """
+
+    name = "slow"
+
+    def after_keyframe(self, obs: SlowObservation, memory: KeyframeMemory) -> KeyframeDecision:
+        """What to send after the keyframe ``memory`` holds, seen in ``obs``.
+
+        Args:
+            obs: ``images`` holds ``front`` (the view before the keyframe) and ``end_state`` (the view now);
+                ``executed_pose`` the keyframe's pose in scene units.
+            memory: the episode's memory (its ``corrections`` is updated).
+        """
+        if memory.corrections >= self.settings.max_corrections:
+            return KeyframeDecision(None, "no correction left")
+        if obs.executed_pose is None:
+            raise ValueError("Keyframe detection needs the keyframe the policy sent (its pose).")
+        if self.detect(obs, obs.executed_pose):
+            return KeyframeDecision(None, ON_TRACK)
+        cause = self.cause(obs, obs.executed_pose)
+        action = self.correct_keyframe(obs, obs.executed_pose, cause)
+        memory.corrections += 1
+        return KeyframeDecision(action, f"{CORRECTION} {memory.corrections} ({cause.word})")
+
+    def correct_keyframe(
+        self, obs: SlowObservation, failed_pose: NDArray[np.float64], cause: FailureCause
+    ) -> NDArray[np.float64]:
+        """The corrected keyframe, normalized (the pose and the gripper: the answer's own gripper word).
+
+        An unparsable free answer repeats the failed keyframe's pose with the gripper open.
+        """
+        if cause not in prompts.KEYFRAME_CAUSES:
+            cause = FailureCause.POSITION
+        text = prompts.render_keyframe_correct_prompt(obs.task, obs.normalizer.bins(failed_pose), cause)
+        result = self._ask(prompts.CORRECT, text, obs)
+        if not result.parsed:
+            return np.append(obs.normalizer.normalize(failed_pose), 1.0)
+        return pose_text.answer_values(result.values)  # type: ignore[arg-type]
+
+
+__all__ = ["ON_TRACK", "KeyframeDecision", "KeyframeMemory", "KeyframeSlowSystem"]

@@ -1,0 +1,158 @@
+"""The keyframe tasks' slow system: detection after every keyframe, then the cause and a new keyframe."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from lerobot_scvla.experts.geometric import RepeatExpert
+from lerobot_scvla.policy.decoding import DecodeResult
+from lerobot_scvla.policy.keyframe_slow_system import ON_TRACK, KeyframeMemory, KeyframeSlowSystem
+from lerobot_scvla.policy.slow_system import PoseNormalizer, SlowObservation, SlowSettings
+from lerobot_scvla.policy.text import pose_text, prompts
+
+CORRECTED_BINS = [5, -5, 10, 0, 0, 50, 50, 0, 0]
+
+
+class _Family:
+    """A prompt model with one scripted answer per family; it records the prompts and images it was asked."""
+
+    def __init__(self, detect: str = "no", p: float = 0.9, cause: str = "gripper"):
+        self.answers = {prompts.DETECT: ([detect], p), prompts.CAUSE: ([cause], 1.0),
+                        prompts.CORRECT: ([*map(str, CORRECTED_BINS), "closed"], 1.0)}  # fmt: skip
+        self.asked: list[tuple[str, str, list[str]]] = []
+
+    def ask(self, family, text, images, temperature=0.0):
+        values, p = self.answers[family]
+        self.asked.append((family, text, [role for role, _ in images]))
+        return DecodeResult(" ".join(values), list(values), [], 1, 1, float(np.log(p)))
+
+
+def _obs() -> SlowObservation:
+    images = {"front": torch.zeros(3, 8, 8), "end_state": torch.ones(3, 8, 8)}
+    return SlowObservation("unplug the charger", images, np.zeros(9), PoseNormalizer(np.ones(9), np.zeros(9)))
+
+
+def _system(model, **settings) -> KeyframeSlowSystem:
+    return KeyframeSlowSystem(model, RepeatExpert(), SlowSettings(keyframes=True, **settings))
+
+
+def test_a_rejected_keyframe_gets_its_cause_and_the_models_own_corrected_keyframe():
+    model = _Family(detect="no", p=0.9, cause="gripper")
+    system, memory = _system(model), KeyframeMemory()
+    system.begin()
+    decision = system.after_keyframe(_obs(), memory)
+    np.testing.assert_allclose(decision.action, [*pose_text.dequantize(CORRECTED_BINS), -1.0])  # closed
+    assert decision.reason == "correction 1 (gripper)" and memory.corrections == 1
+    (d, detect_text, d_images), (c, cause_text, _), (k, correct_text, k_images) = model.asked
+    assert (d, c, k) == (prompts.DETECT, prompts.CAUSE, prompts.CORRECT)
+    assert "Can the robot still unplug the charger from here?" in detect_text
+    assert "or the gripper?" in cause_text and "because of a gripper error" in correct_text
+    assert d_images == ["front", "end_state"] and k_images == ["front"]  # the view before the keyframe
+
+
+def test_a_keyframe_on_track_leaves_the_next_one_to_the_fast_system_and_the_budget_caps_corrections():
+    system = _system(_Family(detect="yes", p=0.8))
+    system.begin()
+    decision = system.after_keyframe(_obs(), KeyframeMemory())
+    assert decision.action is None and decision.reason == ON_TRACK
+    model = _Family(detect="no")
+    capped = _system(model, max_corrections=1)
+    memory = KeyframeMemory(corrections=1)
+    assert capped.after_keyframe(_obs(), memory).action is None and not model.asked  # nothing asked
+
+
+def test_an_unanswered_cause_is_corrected_as_a_position_error():
+    model = _Family(detect="no", cause="both")
+    system = _system(model)
+    system.begin()
+    assert system.after_keyframe(_obs(), KeyframeMemory()).reason == "correction 1 (both)"
+    assert "because of a position error" in model.asked[-1][1]
+
+
+def test_the_policy_checks_each_keyframe_after_it_ran_and_spends_the_budget_on_corrections():
+    from lerobot.configs.types import FeatureType, PolicyFeature
+
+    from lerobot_scvla import keys
+    from lerobot_scvla.policy.modeling_scvla import SCVLAPolicy
+    from lerobot_scvla.policy.processor_steps import POSE_OFFSET, POSE_SCALE
+    from tests.policy.conftest import small_config
+
+    cfg = small_config(gripper_action=True, slow={"max_corrections": 1})
+    cfg.input_features = {cfg.front_key: PolicyFeature(type=FeatureType.VISUAL, shape=(3, 32, 32))}
+    cfg.output_features = {"action": PolicyFeature(type=FeatureType.ACTION, shape=(10,))}
+    policy = SCVLAPolicy(cfg)
+    assert isinstance(policy.slow_system, KeyframeSlowSystem)  # a 7-DoF action: the keyframe one
+    model = _Family(detect="no", cause="position")
+    fast_calls = []
+    policy.slow_system = KeyframeSlowSystem(model, RepeatExpert(), SlowSettings.from_config(cfg))
+    policy._fast_pose = lambda batch, i, trace: fast_calls.append(i) or np.append(np.zeros(9), 1.0)
+    policy.reset()
+
+    def batch(index: int, shade: float) -> dict:
+        return {cfg.front_key: torch.full((1, 3, 32, 32), shade), "task": ["unplug the charger"],
+                keys.OBS_KEYFRAME_INDEX: torch.tensor([[float(index)]]),
+                POSE_OFFSET: torch.zeros(1, 9), POSE_SCALE: torch.ones(1, 9)}  # fmt: skip
+
+    first = policy.select_action(batch(0, 0.1))  # keyframe 0: the fast system, nothing to check yet
+    assert fast_calls == [0] and not model.asked and float(first[0, 9]) == 1.0
+    second = policy.select_action(batch(1, 0.2))  # keyframe 0 rejected: the corrected keyframe
+    np.testing.assert_allclose(second[0, :9].numpy(), pose_text.dequantize(CORRECTED_BINS), atol=1e-6)
+    assert float(second[0, 9]) == -1.0 and fast_calls == [0]
+    front_seen = [images for family, _, images in model.asked if family == prompts.DETECT]
+    assert front_seen == [["front", "end_state"]]
+    policy.select_action(batch(2, 0.3))  # the budget (1) is spent: the fast system, no detection asked
+    assert fast_calls == [0, 0] and len(model.asked) == 3
+    policy.select_action(batch(0, 0.4))  # a new episode: memory and budget start again
+    assert fast_calls == [0, 0, 0]
+    policy.select_action(batch(1, 0.5))
+    assert len(model.asked) == 6
+
+
+def test_keyframe_tasks_refuse_another_slow_system():
+    from lerobot.configs.types import FeatureType, PolicyFeature
+
+    from lerobot_scvla import keys
+    from lerobot_scvla.policy.modeling_scvla import SCVLAPolicy
+    from lerobot_scvla.policy.processor_steps import POSE_OFFSET, POSE_SCALE
+    from tests.policy.conftest import small_config
+
+    cfg = small_config(gripper_action=True, ablations={"slow_system": "fast_resample"})
+    cfg.input_features = {cfg.front_key: PolicyFeature(type=FeatureType.VISUAL, shape=(3, 32, 32))}
+    cfg.output_features = {"action": PolicyFeature(type=FeatureType.ACTION, shape=(10,))}
+    policy = SCVLAPolicy(cfg)
+    policy._fast_pose = lambda batch, i, trace: np.append(np.zeros(9), 1.0)
+    policy.reset()
+    batch = {cfg.front_key: torch.zeros(1, 3, 32, 32), "task": ["close the box"],
+             POSE_OFFSET: torch.zeros(1, 9), POSE_SCALE: torch.ones(1, 9)}  # fmt: skip
+    policy.select_action({**batch, keys.OBS_KEYFRAME_INDEX: torch.tensor([[0.0]])})
+    with pytest.raises(ValueError, match="slow_system=model"):
+        policy.select_action({**batch, keys.OBS_KEYFRAME_INDEX: torch.tensor([[1.0]])})
+
+
+def test_the_keyframe_fault_frame_renders_detection_cause_and_correction():
+    from lerobot.processor import TransitionKey
+
+    from lerobot_scvla import keys
+    from lerobot_scvla.policy.processor_steps import ATTEMPT_POSE_NORMALIZED, PROMPTS, PromptStep
+
+    attempt = torch.linspace(-0.5, 0.5, 9)[None].repeat(3, 1)
+    action = torch.cat([torch.zeros(3, 9), torch.tensor([[1.0], [-1.0], [-1.0]])], dim=1)
+    transition = {
+        TransitionKey.OBSERVATION: {ATTEMPT_POSE_NORMALIZED: attempt, keys.END_STATE: torch.zeros(3, 3, 8, 8),
+                                    keys.ATTEMPT_SUCCESS: torch.tensor([[1], [0], [0]]),
+                                    keys.ATTEMPT_CAUSE: torch.tensor([[0], [5], [1]])},
+        TransitionKey.ACTION: action,
+        TransitionKey.COMPLEMENTARY_DATA: {"task": ["close the box"] * 3},
+    }  # fmt: skip
+    step = PromptStep()
+    rendered = step(transition)[TransitionKey.COMPLEMENTARY_DATA][PROMPTS]
+    assert step.keyframes and step.get_config()["keyframes"]  # a 10-float action turns it on
+    done, gripper, position = rendered
+    assert done[prompts.DETECT]["answer"] == ["yes"] and prompts.CORRECT not in done
+    assert "Can the robot still close the box from here?" in done[prompts.DETECT]["text"]
+    assert gripper[prompts.DETECT]["answer"] == ["no"] and gripper[prompts.CAUSE]["answer"] == ["gripper"]
+    assert gripper[prompts.CORRECT]["answer"][-1] == "closed"  # the demonstrator's keyframe, 7-DoF
+    assert "because of a gripper error" in gripper[prompts.CORRECT]["text"]
+    assert position[prompts.CAUSE]["answer"] == ["position"]
