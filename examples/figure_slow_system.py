@@ -32,9 +32,10 @@ from typing import Any
 
 from lerobot_scvla import keys
 from lerobot_scvla.eval_runner import EnvFlags, EvalResult, format_table, run_lerobot_eval
+from lerobot_scvla.policy.text import prompts
 from lerobot_scvla.results_file import provenance
 from lerobot_scvla.rollout_log import EnvAttemptRecord, read_records
-from lerobot_scvla.schema import ANSWERED_CAUSES, FailureCause
+from lerobot_scvla.schema import FailureCause
 
 CORRECTION_COUNTS = (1, 2, 3, 5)
 
@@ -77,7 +78,9 @@ def detection_accuracy(
     """Detection (yes / no) and cause accuracy of the checkpoint on a held-out dataset, per true cause.
 
     Each failure is asked once (a failure's correction frames share its attempt). Detection is reported at
-    ``threshold`` (the checkpoint's ``detect_threshold`` when ``None``) and swept over :data:`THRESHOLDS`.
+    ``threshold`` (the checkpoint's ``detect_threshold`` when ``None``) and swept over :data:`THRESHOLDS`. A
+    keyframe checkpoint (7-DoF action) on a keyframe fault dataset is asked its keyframe prompts (can the
+    task still finish; position, rotation or gripper).
     """
     import torch
     from lerobot.policies.factory import make_pre_post_processors
@@ -90,7 +93,8 @@ def detection_accuracy(
     pre, _ = make_pre_post_processors(policy.config, pretrained_path=str(checkpoint))
     ds = open_dataset(repo_id, root=root, depth_output_unit="m")
     seen_failures: set[int] = set()
-    p_yes: dict[str, list[float]] = {c.word: [] for c in (FailureCause.NONE, *ANSWERED_CAUSES)}
+    causes = prompts.answered_causes(policy.config.with_gripper)
+    p_yes: dict[str, list[float]] = {c.word: [] for c in (FailureCause.NONE, *causes)}
     cause_right = Counter()
     cause_n = Counter()
     confusion: Counter[tuple[str, str]] = Counter()
@@ -110,7 +114,7 @@ def detection_accuracy(
         policy.slow_system.begin()
         with policy.inference_weights():
             p_yes[key].append(policy.slow_system.p_done(obs, obs.executed_pose))
-            if truth in ANSWERED_CAUSES:
+            if truth in causes:
                 answer = policy.slow_system.cause(obs, obs.executed_pose)
                 cause_n[key] += 1
                 cause_right[key] += int(answer is truth)
@@ -118,7 +122,7 @@ def detection_accuracy(
     out = detection_figures(p_yes, policy.config.slow.detect_threshold if threshold is None else threshold)
     out["cause"] = {k: round(cause_right[k] / n, 3) for k, n in cause_n.items()}
     out["cause_n"] = dict(cause_n)
-    words = [c.word for c in ANSWERED_CAUSES]
+    words = [c.word for c in causes]
     out["cause_confusion"] = {t: {a: confusion[t, a] for a in words} for t in words if cause_n[t]}
     return out
 

@@ -12,6 +12,14 @@ SAPIEN analogs of the paper's five RLBench tasks (Appendix F; docs/keyframe_task
 4. a results file (``docs/results/keyframe_tasks.json``): per row, success overall and per task, and each
    episode's outcome, so rows compare pair by pair.
 
+With ``--slow`` SC-VLA trains instead on ``scvla-build-keyframe-faults``' dataset of the same training seeds
+(every keyframe clean and with each fault: the fast prompt on every frame, detection, cause and correction on
+the faulty ones) and is evaluated twice with the same checkpoint and keyframe budget: **Fast**
+(``--policy.slow.max_corrections=0``) and **Fast + Slow** (the slow system after every keyframe, up to
+``--max_corrections`` corrections per episode, each spending one of the episode's keyframes). Its held-out
+detection and cause (the fault dataset of the test scenes) go to ``<results_file>`` with ``_detection``
+before the suffix.
+
 Example (what docs/keyframe_tasks.md reports)::
 
     python examples/keyframe_tasks.py --demos=50 --trials=10 --steps=600 \
@@ -29,12 +37,16 @@ from pathlib import Path
 
 from dataset_builders.keyframe_demos.build import build_keyframe_demos
 from dataset_builders.keyframe_demos.config import BuildKeyframeDemosConfig
+from dataset_builders.keyframe_faults.build import build_keyframe_faults
+from dataset_builders.keyframe_faults.config import BuildKeyframeFaultsConfig
 from lerobot_scvla.eval_runner import lerobot_eval_executable
 from lerobot_scvla.policy.train import lerobot_train_executable
 from lerobot_scvla.results_file import EpisodeOutcome, ResultsFile, RunResult, provenance
 from lerobot_scvla.sim.keyframe_tasks.tasks import TASK_NAMES
 
 REPO_ID = "local/scvla_keyframe_demos"
+FAULTS_REPO_ID = "local/scvla_keyframe_faults"
+FAULTS_TEST_REPO_ID = "local/scvla_keyframe_faults_test"
 ACT_ARGS = ["--policy.type=act", "--policy.chunk_size=1", "--policy.n_action_steps=1",
             "--policy.use_vae=false", "--policy.pretrained_backbone_weights=null"]  # fmt: skip
 
@@ -49,11 +61,11 @@ def _run(cmd: list[str], log: Path) -> float:
 
 
 def train(
-    name: str, args: list[str], data: Path, out: Path, steps: int, batch_size: int
+    name: str, args: list[str], data: Path, out: Path, steps: int, batch_size: int, repo_id: str = REPO_ID
 ) -> tuple[Path, float]:
-    """``lerobot-train`` of one row on the demonstrations; returns its checkpoint and wall time."""
+    """``lerobot-train`` of one row on ``data``; returns its checkpoint and wall time."""
     cmd = [
-        lerobot_train_executable(), *args, f"--dataset.repo_id={REPO_ID}", f"--dataset.root={data}",
+        lerobot_train_executable(), *args, f"--dataset.repo_id={repo_id}", f"--dataset.root={data}",
         f"--output_dir={out / name}", f"--steps={steps}", f"--batch_size={batch_size}", "--policy.device=cpu",
         "--policy.push_to_hub=false", "--wandb.enable=false", "--num_workers=0",
         f"--log_freq={max(1, steps // 10)}", f"--save_freq={steps}",
@@ -84,6 +96,36 @@ def evaluate(name: str, policy: list[str], out: Path, trials: int, image_size: i
     return RunResult(name, {}, success, len(episodes), 0.0, per_task, None, round(seconds, 1), episodes)
 
 
+def slow_figures(log: Path, n_episodes: int) -> dict[str, float]:
+    """Corrections and rejected keyframes per episode, from the Fast + Slow row's policy rollout log."""
+    from lerobot_scvla.policy.slow_system import DETECT_SCORE
+    from lerobot_scvla.rollout_log import PolicyAttemptRecord, read_records
+
+    records = [r for r in read_records(log) if isinstance(r, PolicyAttemptRecord)]
+    asked = [r for r in records if DETECT_SCORE in r.scores]
+    corrections = sum(r.system == "slow" for r in records)
+    return {
+        "keyframes_per_episode": round(len(records) / n_episodes, 3),
+        "detections_per_episode": round(len(asked) / n_episodes, 3),
+        "corrections_per_episode": round(corrections / n_episodes, 3),
+    }
+
+
+def held_out_detection(checkpoint: Path, trials: int, seed: int, image_size: int, out: Path) -> dict:
+    """Detection and cause of ``checkpoint`` on the fault dataset of the test scenes (figure_slow_system)."""
+    sys.path.insert(0, str(Path(__file__).parent))
+    from figure_slow_system import detection_accuracy
+
+    root = build_keyframe_faults(
+        BuildKeyframeFaultsConfig(split="test", episodes_per_task=trials, first_episode=seed,
+                                  image_size=image_size, root=str(out / "faults_test"),
+                                  repo_id=FAULTS_TEST_REPO_ID)
+    )  # fmt: skip
+    record = json.loads((root / "meta" / "scvla_build.json").read_text())
+    figures = detection_accuracy(checkpoint, root, FAULTS_TEST_REPO_ID, limit=100_000)
+    return {"test_faults": record["summary"], **figures}
+
+
 def main(argv: list[str] | None = None) -> int:
     """Runs the chain; returns 0."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
@@ -95,6 +137,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--seed", type=int, default=0, help="lerobot-eval --seed (test scenes seed.. )")
     parser.add_argument("--output_dir", default="outputs/keyframe_tasks")
     parser.add_argument("--results_file", default=None)
+    parser.add_argument("--slow", action="store_true", help="SC-VLA on the keyframe faults; + Fast+Slow")
+    parser.add_argument("--max_corrections", type=int, default=3, help="the Fast + Slow row's, per episode")
     args = parser.parse_args(argv)
     prov = provenance()  # the commit the run starts from (the files are written hours later)
     start = time.time()
@@ -109,19 +153,44 @@ def main(argv: list[str] | None = None) -> int:
     record = json.loads((data / "meta" / "scvla_build.json").read_text())
     print(f"demonstrations: {record['summary']} in {time.time() - t0:.0f} s")
     budget = f"{args.steps} steps, batch {args.batch_size}, {args.image_size} px"
-    scvla, _ = train("scvla", ["--policy.type=scvla", f"--policy.image_size={args.image_size}"], data, out,
-                     args.steps, args.batch_size)  # fmt: skip
+    scvla_data, scvla_repo, trained_on = data, REPO_ID, "the demonstrations"
+    if args.slow:
+        t0 = time.time()
+        scvla_data, scvla_repo = build_keyframe_faults(
+            BuildKeyframeFaultsConfig(episodes_per_task=args.demos, image_size=args.image_size,
+                                      root=str(out / "faults"), repo_id=FAULTS_REPO_ID)
+        ), FAULTS_REPO_ID  # fmt: skip
+        faults = json.loads((scvla_data / "meta" / "scvla_build.json").read_text())
+        trained_on = "the keyframe faults of the same seeds"
+        print(f"keyframe faults: {faults['summary']} in {time.time() - t0:.0f} s")
+    scvla, _ = train("scvla", ["--policy.type=scvla", f"--policy.image_size={args.image_size}"], scvla_data,
+                     out, args.steps, args.batch_size, scvla_repo)  # fmt: skip
     act, _ = train("act", ACT_ARGS, data, out, args.steps, args.batch_size)
+    fast_args = [f"--policy.path={scvla}"] + (["--policy.slow.max_corrections=0"] if args.slow else [])
     rows = [
         (evaluate("act", [f"--policy.path={act}"], out, args.trials, args.image_size, args.seed),
          {"policy": "LeRobot ACT (ResNet-18 from scratch), image + state", "budget": budget}),
-        (evaluate("scvla_fast", [f"--policy.path={scvla}"], out, args.trials, args.image_size, args.seed),
-         {"policy": "SC-VLA fast (tiny backbone from scratch), image + task", "budget": budget}),
+        (evaluate("scvla_fast", fast_args, out, args.trials, args.image_size, args.seed),
+         {"policy": f"SC-VLA fast (tiny backbone from scratch), image + task, trained on {trained_on}",
+          "budget": budget}),
+    ]  # fmt: skip
+    if args.slow:
+        log = out / "scvla_fast_slow_rollout.jsonl"
+        log.unlink(missing_ok=True)
+        slow_args = [f"--policy.path={scvla}", f"--policy.slow.max_corrections={args.max_corrections}",
+                     f"--policy.rollout_log={log}"]  # fmt: skip
+        run = evaluate("scvla_fast_slow", slow_args, out, args.trials, args.image_size, args.seed)
+        run.figures = slow_figures(log, run.n_episodes)
+        rows.append((run, {"policy": "the same checkpoint with the slow system after every keyframe",
+                           "corrections": f"up to {args.max_corrections} per episode (model's own keyframe)",
+                           "budget": budget}))  # fmt: skip
+    rows.append(
         (evaluate("demonstrator", ["--policy.type=scvla_demonstrator"], out, args.trials, args.image_size,
                   args.seed),
-         {"policy": "scripted demonstrator (privileged oracle)", "note": "reads the task's ground truth"}),
-    ]  # fmt: skip
-    names = {"act": "ACT", "scvla_fast": "SC-VLA Fast", "demonstrator": "Demonstrator (oracle)"}
+         {"policy": "scripted demonstrator (privileged oracle)", "note": "reads the task's ground truth"})
+    )  # fmt: skip
+    names = {"act": "ACT", "scvla_fast": "SC-VLA Fast", "scvla_fast_slow": "SC-VLA Fast + Slow",
+             "demonstrator": "Demonstrator (oracle)"}  # fmt: skip
     runs = []
     for run, settings in rows:
         run.name, run.settings = names[run.name], settings
@@ -139,6 +208,12 @@ def main(argv: list[str] | None = None) -> int:
         }
         results = ResultsFile(title="Keyframe tasks", scenes=scenes, runs=runs, reference="ACT", **prov)
         print(f"results: {results.save(args.results_file)}")
+        if args.slow:
+            target = Path(args.results_file)
+            target = target.with_name(f"{target.stem}_detection{target.suffix}")
+            figures = held_out_detection(scvla, args.trials, args.seed, args.image_size, out)
+            target.write_text(json.dumps({**prov, **figures}, indent=1) + "\n")
+            print(f"held-out detection: {target}")
     print(f"done in {time.time() - start:.0f} s")
     return 0
 

@@ -68,16 +68,24 @@ class PolicyRolloutLog:
         pose: np.ndarray,
         seconds: float,
     ) -> None:
-        """Writes attempt ``attempt`` of env ``i``: the sent pose in scene units and what was asked."""
+        """Writes attempt ``attempt`` of env ``i``: the sent pose in scene units and what was asked.
+
+        A 7-DoF action's pose is logged (its gripper column is in the answers); on keyframe tasks, which have
+        no scene index, the record's scene is the task seed (``observation.keyframe.seed``).
+        """
         normalizer = batch_normalizer(batch, i)
+        pose = np.asarray(pose, np.float64)[:9]
         if np.isnan(pose).any():
             raw = np.zeros(9)
         elif normalizer is not None:
             raw = normalizer.unnormalize(pose)
         else:
             raw = pose
+        scene = batch_int(
+            batch.get(keys.OBS_SCENE_INDEX), i, batch_int(batch.get(keys.OBS_KEYFRAME_SEED), i, -1)
+        )
         record = PolicyAttemptRecord(
-            scene_index=batch_int(batch.get(keys.OBS_SCENE_INDEX), i, -1),
+            scene_index=scene,
             attempt=attempt,
             system=system,  # type: ignore[arg-type]
             prompts=dict(trace.prompts),

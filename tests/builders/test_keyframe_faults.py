@@ -170,3 +170,40 @@ def test_a_rerun_returns_the_finished_build_and_other_flags_need_overwrite(fault
     assert (fault_dataset / "meta" / "info.json").stat().st_mtime_ns == before
     with pytest.raises(FileExistsError, match="overwrite"):
         build_keyframe_faults(_cfg(fault_dataset, draws=2))
+
+
+@pytest.mark.slow
+@pytest.mark.render
+def test_scvla_trains_on_the_faults_and_checks_every_keyframe_in_lerobot_eval(fault_dataset, tmp_path):
+    from lerobot_scvla.policy.slow_system import DETECT_SCORE
+    from lerobot_scvla.rollout_log import PolicyAttemptRecord, read_records
+
+    train_dir = tmp_path / "scvla"
+    train = [
+        venv_command("lerobot-train"), "--policy.type=scvla", "--policy.device=cpu",
+        "--policy.push_to_hub=false", f"--policy.image_size={SIZE}", f"--dataset.repo_id={REPO}", f"--dataset.root={fault_dataset}",
+        "--steps=4", "--batch_size=4", "--num_workers=0", "--save_freq=4", "--log_freq=2",
+        "--wandb.enable=false", f"--output_dir={train_dir}",
+    ]  # fmt: skip
+    proc = subprocess.run(train, capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-4000:]
+    ckpt = train_dir / "checkpoints" / "last" / "pretrained_model"
+    saved = json.loads((ckpt / "config.json").read_text())
+    assert saved["output_features"]["action"]["shape"] == [10]
+    log = tmp_path / "rollout.jsonl"
+    evaluate = [
+        venv_command("lerobot-eval"), f"--policy.path={ckpt}", "--policy.device=cpu",
+        "--policy.slow.max_corrections=1", f"--policy.rollout_log={log}", "--env.type=sapien_keyframes",
+        "--env.task=take_usb_out", f"--env.image_size={SIZE}", "--eval.n_episodes=1", "--eval.batch_size=1",
+        "--eval.use_async_envs=false", "--seed=0", f"--output_dir={tmp_path / 'eval'}",
+    ]  # fmt: skip
+    proc = subprocess.run(evaluate, capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-4000:]
+    records = [r for r in read_records(log) if isinstance(r, PolicyAttemptRecord)]
+    assert [r.attempt for r in records] == list(range(len(records)))  # one record per keyframe, in order
+    assert records[0].system == "fast" and DETECT_SCORE not in records[0].scores
+    checked = [r for r in records[1:] if DETECT_SCORE in r.scores]
+    assert checked and "from here?" in checked[0].prompts["detect"]  # every later keyframe is checked ...
+    assert sum(r.system == "slow" for r in records) <= 1  # ... and at most one is corrected
+    info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
+    assert info["per_group"]["take_usb_out"]["n_episodes"] == 1
