@@ -181,7 +181,8 @@ def test_scvla_trains_on_the_faults_and_checks_every_keyframe_in_lerobot_eval(fa
     train_dir = tmp_path / "scvla"
     train = [
         venv_command("lerobot-train"), "--policy.type=scvla", "--policy.device=cpu",
-        "--policy.push_to_hub=false", f"--policy.image_size={SIZE}", f"--dataset.repo_id={REPO}", f"--dataset.root={fault_dataset}",
+        "--policy.push_to_hub=false", f"--policy.image_size={SIZE}", f"--dataset.repo_id={REPO}",
+        f"--dataset.root={fault_dataset}",
         "--steps=4", "--batch_size=4", "--num_workers=0", "--save_freq=4", "--log_freq=2",
         "--wandb.enable=false", f"--output_dir={train_dir}",
     ]  # fmt: skip
