@@ -153,7 +153,7 @@ def main(argv: list[str] | None = None) -> int:
     record = json.loads((data / "meta" / "scvla_build.json").read_text())
     print(f"demonstrations: {record['summary']} in {time.time() - t0:.0f} s")
     budget = f"{args.steps} steps, batch {args.batch_size}, {args.image_size} px"
-    scvla_data, scvla_repo, trained_on = data, REPO_ID, "the demonstrations"
+    scvla_data, scvla_repo, trained_on, faults = data, REPO_ID, "the demonstrations", {}
     if args.slow:
         t0 = time.time()
         scvla_data, scvla_repo = build_keyframe_faults(
@@ -206,6 +206,8 @@ def main(argv: list[str] | None = None) -> int:
             "episodes": args.trials * len(TASK_NAMES),
             "columns": "per_category",
         }
+        if args.slow:  # what SC-VLA trained on, per task (clean and faulty keyframes, lost, saved by a retry)
+            scenes["training_faults"] = faults["per_task"]
         results = ResultsFile(title="Keyframe tasks", scenes=scenes, runs=runs, reference="ACT", **prov)
         print(f"results: {results.save(args.results_file)}")
         if args.slow:
