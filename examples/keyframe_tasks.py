@@ -96,18 +96,46 @@ def evaluate(name: str, policy: list[str], out: Path, trials: int, image_size: i
     return RunResult(name, {}, success, len(episodes), 0.0, per_task, None, round(seconds, 1), episodes)
 
 
-def slow_figures(log: Path, n_episodes: int) -> dict[str, float]:
-    """Corrections and rejected keyframes per episode, from the Fast + Slow row's policy rollout log."""
+def rollout_figures(log: Path, n_episodes: int, image_size: int, threshold: float = 0.5) -> dict[str, object]:
+    """An SC-VLA row's figures from its policy rollout log.
+
+    Keyframes, detections and corrections per episode, and per task: how far the sent keyframes' points were
+    from the demonstrator's keyframe of the same index (cm, median; privileged, read after the run), the
+    share of checked keyframes detection rejected, and the corrections sent.
+    """
+    import numpy as np
+
     from lerobot_scvla.policy.slow_system import DETECT_SCORE
     from lerobot_scvla.rollout_log import PolicyAttemptRecord, read_records
+    from lerobot_scvla.sim.keyframe_tasks.codec import encode_keyframe
+    from lerobot_scvla.sim.keyframe_tasks.keyframe_world import demonstrator_keyframes
+    from lerobot_scvla.sim.keyframe_tasks.visuals import front_camera_matrices
 
     records = [r for r in read_records(log) if isinstance(r, PolicyAttemptRecord)]
-    asked = [r for r in records if DETECT_SCORE in r.scores]
-    corrections = sum(r.system == "slow" for r in records)
+    per_task: dict[str, dict[str, float]] = {}
+    for task in TASK_NAMES:
+        mine = [r for r in records if r.category == task]
+        if not mine:
+            continue
+        _, ext = front_camera_matrices(image_size, task)
+        plans = {seed: [encode_keyframe(k, "camera", ext) for k in demonstrator_keyframes(task, seed)]
+                 for seed in {r.scene_index for r in mine}}  # fmt: skip
+        errors = [
+            float(np.linalg.norm(np.asarray(r.pose[:3]) - plans[r.scene_index][r.attempt][:3]))
+            for r in mine
+            if r.attempt < len(plans[r.scene_index])
+        ]
+        p_yes = [r.scores[DETECT_SCORE] for r in mine if DETECT_SCORE in r.scores]
+        per_task[task] = {
+            "keyframe_error_cm_median": round(100 * float(np.median(errors)), 1),
+            "rejected": round(sum(p < threshold for p in p_yes) / len(p_yes), 3) if p_yes else 0.0,
+            "corrections": sum(r.system == "slow" for r in mine),
+        }
     return {
         "keyframes_per_episode": round(len(records) / n_episodes, 3),
-        "detections_per_episode": round(len(asked) / n_episodes, 3),
-        "corrections_per_episode": round(corrections / n_episodes, 3),
+        "detections_per_episode": round(sum(DETECT_SCORE in r.scores for r in records) / n_episodes, 3),
+        "corrections_per_episode": round(sum(r.system == "slow" for r in records) / n_episodes, 3),
+        "per_task": per_task,
     }
 
 
@@ -166,13 +194,17 @@ def main(argv: list[str] | None = None) -> int:
     scvla, _ = train("scvla", ["--policy.type=scvla", f"--policy.image_size={args.image_size}"], scvla_data,
                      out, args.steps, args.batch_size, scvla_repo)  # fmt: skip
     act, _ = train("act", ACT_ARGS, data, out, args.steps, args.batch_size)
-    fast_args = [f"--policy.path={scvla}"] + (["--policy.slow.max_corrections=0"] if args.slow else [])
+    fast_log = out / "scvla_fast_rollout.jsonl"
+    fast_log.unlink(missing_ok=True)
+    fast_args = [f"--policy.path={scvla}", f"--policy.rollout_log={fast_log}"]
+    fast_args += ["--policy.slow.max_corrections=0"] if args.slow else []
+    fast = evaluate("scvla_fast", fast_args, out, args.trials, args.image_size, args.seed)
+    fast.figures = rollout_figures(fast_log, fast.n_episodes, args.image_size)
     rows = [
         (evaluate("act", [f"--policy.path={act}"], out, args.trials, args.image_size, args.seed),
          {"policy": "LeRobot ACT (ResNet-18 from scratch), image + state", "budget": budget}),
-        (evaluate("scvla_fast", fast_args, out, args.trials, args.image_size, args.seed),
-         {"policy": f"SC-VLA fast (tiny backbone from scratch), image + task, trained on {trained_on}",
-          "budget": budget}),
+        (fast, {"policy": f"SC-VLA fast (tiny backbone from scratch), image + task, trained on {trained_on}",
+                "budget": budget}),
     ]  # fmt: skip
     if args.slow:
         log = out / "scvla_fast_slow_rollout.jsonl"
@@ -180,7 +212,7 @@ def main(argv: list[str] | None = None) -> int:
         slow_args = [f"--policy.path={scvla}", f"--policy.slow.max_corrections={args.max_corrections}",
                      f"--policy.rollout_log={log}"]  # fmt: skip
         run = evaluate("scvla_fast_slow", slow_args, out, args.trials, args.image_size, args.seed)
-        run.figures = slow_figures(log, run.n_episodes)
+        run.figures = rollout_figures(log, run.n_episodes, args.image_size)
         rows.append((run, {"policy": "the same checkpoint with the slow system after every keyframe",
                            "corrections": f"up to {args.max_corrections} per episode (model's own keyframe)",
                            "budget": budget}))  # fmt: skip

@@ -42,10 +42,20 @@ def batch_normalizer(batch: dict[str, Any], i: int) -> PoseNormalizer | None:
 
 
 def scene_category(batch: dict[str, Any], i: int) -> str:
-    """The scene's category name from the env's ``observation.scene.category`` index, else ``""``."""
+    """The scene's category name from the env's ``observation.scene.category`` index, else ``""``.
+
+    On keyframe tasks: the task's name (``observation.keyframe.task``, an index into ``TASK_NAMES``).
+    """
     index = batch_int(batch.get(keys.OBS_SCENE_CATEGORY), i, -1)
     names = list(ALL_CATEGORIES)
-    return names[index] if 0 <= index < len(names) else ""
+    if 0 <= index < len(names):
+        return names[index]
+    task = batch_int(batch.get(keys.OBS_KEYFRAME_TASK), i, -1)
+    if task >= 0:
+        from lerobot_scvla.sim.keyframe_tasks.tasks import TASK_NAMES
+
+        return TASK_NAMES[task] if task < len(TASK_NAMES) else ""
+    return ""
 
 
 class PolicyRolloutLog:
