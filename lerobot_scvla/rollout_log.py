@@ -85,10 +85,13 @@ class PolicyAttemptRecord:
         expert_calls: expert queries made for this attempt.
         scores: the model's probabilities behind yes / no answers (``detect.p_yes``).
         decision: why this pose: ``fast pose``, ``resample k``, ``correction k``, ``candidate k``,
-            ``detected success``, ``out of corrections``, ``out of candidates`` or ``out of resamples``.
+            ``detected success``, ``out of corrections``, ``out of candidates`` or ``out of resamples``; on
+            keyframe tasks ``correction k (cause)`` or ``on track; fast keyframe``.
         seconds: wall time of the whole decision.
-        pose: the pose the policy sent (camera frame, unnormalized).
-        category: the scene's category when the env tells it (``observation.scene.category``), else ``""``.
+        pose: the pose the policy sent (camera frame, unnormalized; a 7-DoF action's pose part).
+        category: the scene's category when the env tells it (``observation.scene.category``), the task on
+            keyframe tasks (``observation.keyframe.task``), else ``""``. On keyframe tasks ``scene_index`` is
+            the task seed and ``attempt`` the keyframe index.
     """
 
     scene_index: int

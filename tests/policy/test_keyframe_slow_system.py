@@ -156,3 +156,19 @@ def test_the_keyframe_fault_frame_renders_detection_cause_and_correction():
     assert gripper[prompts.CORRECT]["answer"][-1] == "closed"  # the demonstrator's keyframe, 7-DoF
     assert "because of a gripper error" in gripper[prompts.CORRECT]["text"]
     assert position[prompts.CAUSE]["answer"] == ["position"]
+
+
+def test_the_rollout_log_names_a_keyframe_records_task_and_seed(tmp_path):
+    from lerobot_scvla import keys
+    from lerobot_scvla.policy.rollout_logging import PolicyRolloutLog, scene_category
+    from lerobot_scvla.policy.slow_system import SlowTrace
+    from lerobot_scvla.rollout_log import PolicyAttemptRecord, read_records
+    from lerobot_scvla.sim.keyframe_tasks.tasks import TASK_NAMES
+
+    batch = {keys.OBS_KEYFRAME_TASK: torch.tensor([[1.0]]), keys.OBS_KEYFRAME_SEED: torch.tensor([[1e6 + 3]])}
+    assert scene_category(batch, 0) == TASK_NAMES[1] and scene_category({}, 0) == ""
+    log = PolicyRolloutLog(str(tmp_path / "log.jsonl"))
+    log.record(batch, 0, 2, "slow", SlowTrace(), np.append(np.ones(9), -1.0), 0.1)  # a 7-DoF action
+    (record,) = [r for r in read_records(tmp_path / "log.jsonl") if isinstance(r, PolicyAttemptRecord)]
+    assert (record.scene_index, record.attempt, record.category) == (1_000_003, 2, TASK_NAMES[1])
+    assert record.pose == [1.0] * 9
