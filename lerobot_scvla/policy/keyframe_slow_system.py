@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 
 from lerobot_scvla.policy.slow_system import ModelSlowSystem, SlowObservation
 from lerobot_scvla.policy.text import pose_text, prompts
+from lerobot_scvla.pose import POSE_DIM
 from lerobot_scvla.rollout_log import CORRECTION
 from lerobot_scvla.schema import FailureCause
 
@@ -45,6 +46,18 @@ class KeyframeMemory:
     front: torch.Tensor | None = None
     action: NDArray[np.float64] | None = None
     corrections: int = 0
+
+    def observed(self, obs: SlowObservation, front: torch.Tensor) -> SlowObservation:
+        """``obs`` with the view before the last keyframe, the view now (``front``) and the keyframe sent.
+
+        Raises:
+            ValueError: before the first keyframe (nothing to check yet).
+        """
+        if self.front is None or self.action is None:
+            raise ValueError("No keyframe has been sent in this episode yet; there is nothing to check.")
+        obs.images = {prompts.FRONT_IMAGE: self.front, prompts.END_STATE_IMAGE: front}
+        obs.executed_pose = obs.normalizer.unnormalize(self.action[:POSE_DIM])
+        return obs
 
 
 @dataclass
@@ -98,4 +111,19 @@ class KeyframeSlowSystem(ModelSlowSystem):
         return pose_text.answer_values(result.values)  # type: ignore[arg-type]
 
 
-__all__ = ["ON_TRACK", "KeyframeDecision", "KeyframeMemory", "KeyframeSlowSystem"]
+def keyframe_slow_system(system: object, name: str) -> KeyframeSlowSystem:
+    """``system`` if it is the keyframe slow system.
+
+    Raises:
+        ValueError: naming the flag, for another slow system (``--policy.ablations.slow_system=name``).
+    """
+    if not isinstance(system, KeyframeSlowSystem):
+        raise ValueError(
+            "Keyframe tasks take --policy.ablations.slow_system=model (detection, cause and correction "
+            f"after every keyframe), not {name!r}; --policy.slow.max_corrections=0 runs the fast system "
+            "alone."
+        )
+    return system
+
+
+__all__ = ["ON_TRACK", "KeyframeDecision", "KeyframeMemory", "KeyframeSlowSystem", "keyframe_slow_system"]

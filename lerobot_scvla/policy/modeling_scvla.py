@@ -41,7 +41,6 @@ from lerobot.policies.pretrained import PreTrainedPolicy
 from torch import Tensor
 
 from lerobot_scvla import keys
-from lerobot_scvla import pose as pose_lib
 from lerobot_scvla.experts.factory import make_expert
 from lerobot_scvla.policy.answer_loss import answer_metrics, soft_bin_loss
 from lerobot_scvla.policy.backbones import asset_files, make_backbone
@@ -56,7 +55,7 @@ from lerobot_scvla.policy.decoding import (
 from lerobot_scvla.policy.distillation import ReferenceModel, distillation_loss
 from lerobot_scvla.policy.ema import ParameterEMA
 from lerobot_scvla.policy.ewc import EWCPenalty
-from lerobot_scvla.policy.keyframe_slow_system import KeyframeMemory, KeyframeSlowSystem
+from lerobot_scvla.policy.keyframe_slow_system import KeyframeMemory, keyframe_slow_system
 from lerobot_scvla.policy.processor_steps import PROMPTS
 from lerobot_scvla.policy.processor_tokenizer import (
     ANSWER_GENERATED,
@@ -64,7 +63,8 @@ from lerobot_scvla.policy.processor_tokenizer import (
     PROMPT_IDS,
     TOKENIZER_FINGERPRINT,
 )
-from lerobot_scvla.policy.rollout_logging import PolicyRolloutLog, batch_int, batch_normalizer, batch_row
+from lerobot_scvla.policy.rollout_logging import PolicyRolloutLog, batch_int
+from lerobot_scvla.policy.slow_observation import observation_from_batch
 from lerobot_scvla.policy.slow_system import (
     EpisodeState,
     SlowObservation,
@@ -74,7 +74,6 @@ from lerobot_scvla.policy.slow_system import (
     pose_from_answer,
 )
 from lerobot_scvla.policy.text import prompts
-from lerobot_scvla.schema import FailureCause
 
 T = TypeVar("T", bound="SCVLAPolicy")
 IGNORE = -100
@@ -502,16 +501,9 @@ class SCVLAPolicy(PreTrainedPolicy):
         front = batch[self.config.front_key][i]
         action, system = None, "fast"
         if memory.front is not None and memory.action is not None and self.config.slow.max_corrections > 0:
-            if not isinstance(self.slow_system, KeyframeSlowSystem):
-                raise ValueError(
-                    "Keyframe tasks take --policy.ablations.slow_system=model (detection, cause and "
-                    f"correction after every keyframe), not {self.config.ablations.slow_system!r}; "
-                    "--policy.slow.max_corrections=0 runs the fast system alone."
-                )
-            obs = self.slow_observation(batch, i, attempt=index)
-            obs.images = {prompts.FRONT_IMAGE: memory.front, prompts.END_STATE_IMAGE: front}
-            obs.executed_pose = obs.normalizer.unnormalize(memory.action[: pose_lib.POSE_DIM])
-            decision = self.slow_system.after_keyframe(obs, memory)
+            system = keyframe_slow_system(self.slow_system, self.config.ablations.slow_system)
+            obs = memory.observed(self.slow_observation(batch, i, attempt=index), front)
+            decision = system.after_keyframe(obs, memory)
             trace.decision = decision.reason
             if decision.action is not None:
                 action, system = decision.action, self.slow_system.name
@@ -564,49 +556,16 @@ class SCVLAPolicy(PreTrainedPolicy):
 
     def slow_observation(self, batch: dict[str, Any], i: int, attempt: int = 0) -> SlowObservation:
         """What the slow system and its experts see of env ``i`` (images, depth, camera, executed pose)."""
-        task = batch.get("task")
-        task = task[i] if isinstance(task, (list, tuple)) else str(task)
-        normalizer = batch_normalizer(batch, i)
-        if normalizer is None:
-            raise ValueError("The batch lacks the pose normalization: run it through SC-VLA's pre-processor.")
-        images = {}
-        for role, key in (
-            (prompts.FRONT_IMAGE, self.config.front_key),
-            (prompts.END_STATE_IMAGE, self.config.end_state_key),
-        ):
-            if isinstance(batch.get(key), Tensor):
-                images[role] = batch[key][i]
-        depth = batch_row(batch.get(self.config.experts.depth_key), i)
-        if depth is not None:
-            depth = depth.reshape(depth.shape[-2:]) * (
-                1e-3 if self.config.experts.depth_unit == "mm" else 1.0
+        obs = observation_from_batch(self.config, batch, i, attempt)
+        if obs.depth is not None and not self._warned_depth and np.nanmedian(obs.depth) > 50.0:
+            self._warned_depth = True
+            logging.warning(
+                "Depth looks like millimetres (median %.0f) but --policy.experts.depth_unit=%s: load "
+                "datasets with --dataset.depth_output_unit=m or set --policy.experts.depth_unit=mm.",
+                float(np.nanmedian(obs.depth)),
+                self.config.experts.depth_unit,
             )
-            if not self._warned_depth and np.nanmedian(depth) > 50.0:
-                self._warned_depth = True
-                logging.warning(
-                    "Depth looks like millimetres (median %.0f) but --policy.experts.depth_unit=%s: load "
-                    "datasets "
-                    "with --dataset.depth_output_unit=m or set --policy.experts.depth_unit=mm.",
-                    float(np.nanmedian(depth)),
-                    self.config.experts.depth_unit,
-                )
-        intrinsics = batch_row(batch.get(self.config.experts.intrinsics_key), i)
-        extrinsics = batch_row(batch.get(keys.EXTRINSICS), i)
-        oracle_success = batch.get(keys.OBS_ORACLE_SUCCESS)
-        oracle_cause = batch.get(keys.OBS_ORACLE_CAUSE)
-        return SlowObservation(
-            task=task,
-            images=images,
-            executed_pose=batch_row(batch.get(keys.ATTEMPT_POSE), i),
-            normalizer=normalizer,
-            depth=depth,
-            intrinsics=None if intrinsics is None else intrinsics.reshape(3, 3),
-            extrinsics=None if extrinsics is None else extrinsics.reshape(3, 4),
-            attempt=attempt,
-            scene_index=batch_int(batch.get(keys.OBS_SCENE_INDEX), i, -1),
-            oracle_success=None if oracle_success is None else bool(batch_int(oracle_success, i, 0)),
-            oracle_cause=None if oracle_cause is None else FailureCause(batch_int(oracle_cause, i, 0)),
-        )
+        return obs
 
 
 def _assets_dir(
