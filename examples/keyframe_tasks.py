@@ -167,6 +167,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--results_file", default=None)
     parser.add_argument("--slow", action="store_true", help="SC-VLA on the keyframe faults; + Fast+Slow")
     parser.add_argument("--max_corrections", type=int, default=3, help="the Fast + Slow row's, per episode")
+    parser.add_argument("--scvla_args", nargs="*", default=[], help="more lerobot-train flags for SC-VLA")
     args = parser.parse_args(argv)
     prov = provenance()  # the commit the run starts from (the files are written hours later)
     start = time.time()
@@ -191,8 +192,10 @@ def main(argv: list[str] | None = None) -> int:
         faults = json.loads((scvla_data / "meta" / "scvla_build.json").read_text())
         trained_on = "the keyframe faults of the same seeds"
         print(f"keyframe faults: {faults['summary']} in {time.time() - t0:.0f} s")
-    scvla, _ = train("scvla", ["--policy.type=scvla", f"--policy.image_size={args.image_size}"], scvla_data,
-                     out, args.steps, args.batch_size, scvla_repo)  # fmt: skip
+    scvla_flags = ["--policy.type=scvla", f"--policy.image_size={args.image_size}", *args.scvla_args]
+    scvla, _ = train("scvla", scvla_flags, scvla_data, out, args.steps, args.batch_size, scvla_repo)
+    if args.scvla_args:
+        budget += ", " + " ".join(args.scvla_args)
     act, _ = train("act", ACT_ARGS, data, out, args.steps, args.batch_size)
     fast_log = out / "scvla_fast_rollout.jsonl"
     fast_log.unlink(missing_ok=True)

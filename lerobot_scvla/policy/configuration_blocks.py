@@ -158,6 +158,8 @@ class CoFinetuneConfig:
         detect_balance: weight each detection answer's loss by the inverse of how often its answer (yes or
             no) has come up so far in training, so that a dataset with more successes than failures does not
             teach the detector to say "done" (a wrong "done" costs the episode).
+        cause_balance: weight each cause answer's loss likewise by the inverse of how often that cause has
+            come up so far, so that the cause does not learn the failures' prior (the most common cause).
         literal_loss_weight: weight of the template's literal answer tokens (and the end token) in the loss,
             relative to the generated ones; constrained decoding forces literals, so they only matter for free
             generation.
@@ -176,6 +178,7 @@ class CoFinetuneConfig:
     cause_weight: float = 1.0
     correct_weight: float = 1.0
     detect_balance: bool = True
+    cause_balance: bool = False
     literal_loss_weight: float = 0.1
     prompt_seed: int = 0
     lwf_weight: float = 0.0

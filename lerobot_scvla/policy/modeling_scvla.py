@@ -128,7 +128,7 @@ class SCVLAPolicy(PreTrainedPolicy):
         self._rng = random.Random(config.cofinetune.prompt_seed)
         self._lwf_reference: ReferenceModel | None = None
         self._ewc: EWCPenalty | None = None
-        self._detect_counts: Counter[str] = Counter()
+        self._answer_counts: dict[str, Counter[str]] = {}
         self._bin_token_ids = single_bin_token_ids(self.tokenizer)
         self.slow_system: SlowSystem = make_slow_system(config, self, make_expert(config.experts))
         self.rollout_log = PolicyRolloutLog(config.rollout_log) if config.rollout_log else None
@@ -273,11 +273,11 @@ class SCVLAPolicy(PreTrainedPolicy):
     @property
     def detect_answer_counts(self) -> Counter[str]:
         """How often each detection answer (``yes`` / ``no``) has been trained on (``detect_balance``)."""
-        return Counter(self._detect_counts)
+        return Counter(self._answer_counts.get(prompts.DETECT, Counter()))
 
     def reset_detect_balance(self) -> None:
-        """Forgets the detection answer counts that ``detect_balance`` weights by."""
-        self._detect_counts = Counter()
+        """Forgets the answer counts that ``detect_balance`` and ``cause_balance`` weight by."""
+        self._answer_counts = {}
 
     def check_tokenized(self, batch: dict[str, Any]) -> None:
         """Refuses ids that the pre-processor made with another vocabulary than the backbone's.
@@ -360,7 +360,9 @@ class SCVLAPolicy(PreTrainedPolicy):
         lit_loss = (ce * lit_mask).sum(1) / lit_mask.sum(1).clamp(min=1)
         per_frame = gen_loss + self.config.cofinetune.literal_loss_weight * lit_loss
         if self.config.cofinetune.detect_balance and self.training:
-            per_frame = per_frame * self._detect_balance_weights(rendered, rows, families, device)
+            per_frame = per_frame * self._balance_weights(rendered, rows, families, prompts.DETECT, device)
+        if self.config.cofinetune.cause_balance and self.training:
+            per_frame = per_frame * self._balance_weights(rendered, rows, families, prompts.CAUSE, device)
         # Continual-learning terms (CPL's lwf / ewc), after the detection balance: it must not scale them.
         lwf = self.config.cofinetune
         if lwf.lwf_weight > 0 and self.training:
@@ -384,21 +386,28 @@ class SCVLAPolicy(PreTrainedPolicy):
         info["loss"] = float(loss.detach())
         return loss, info
 
-    def _detect_balance_weights(
-        self, rendered: list[dict[str, Any]], rows: list[int], families: list[str], device: torch.device
+    def _balance_weights(
+        self,
+        rendered: list[dict[str, Any]],
+        rows: list[int],
+        families: list[str],
+        family: str,
+        device: torch.device,
     ) -> Tensor:
-        """Per-row loss weights that give "yes" and "no" detection answers equal total weight.
+        """Per-row loss weights that give each answer of ``family`` (detection, cause) equal total weight.
 
-        Each detection row is weighted ``seen / (2 * seen[answer])`` with the answer counts of every
-        detection row trained on so far (this batch included); other families get 1.
+        Each ``family`` row is weighted ``seen / (n * seen[answer])`` with the answer counts of every such row
+        trained on so far (this batch included) and ``n`` the family's answers (2 for yes / no); other rows
+        get 1.
         """
         answers = [
-            rendered[i][f]["answer"][0] if f == prompts.DETECT else None
-            for i, f in zip(rows, families, strict=True)
+            rendered[i][f]["answer"][0] if f == family else None for i, f in zip(rows, families, strict=True)
         ]
-        self._detect_counts.update(a for a in answers if a is not None)
-        total = sum(self._detect_counts.values())
-        weights = [1.0 if a is None else total / (2.0 * self._detect_counts[a]) for a in answers]
+        counts = self._answer_counts.setdefault(family, Counter())
+        counts.update(a for a in answers if a is not None)
+        total = sum(counts.values())
+        n = len(self.grammars[family].grammar.slots[0].options)
+        weights = [1.0 if a is None else total / (n * counts[a]) for a in answers]
         return torch.as_tensor(weights, device=device)
 
     # ------------------------------------------------------------------------------------- inference
@@ -485,12 +494,9 @@ class SCVLAPolicy(PreTrainedPolicy):
         return pose
 
     def _decide_keyframe(self, batch: dict[str, Any], i: int) -> np.ndarray:
-        """Env ``i``'s next keyframe: the slow system's correction after a keyframe it rejects, else fast.
+        """Env ``i``'s next keyframe: the correction of a rejected keyframe, else the fast one.
 
-        See :mod:`lerobot_scvla.policy.keyframe_slow_system`.
-
-        Raises:
-            ValueError: when the slow system is not the keyframe one (``--policy.ablations.slow_system``).
+        See :mod:`lerobot_scvla.policy.keyframe_slow_system` (which raises for another slow system).
         """
         start = time.perf_counter()
         index = batch_int(batch.get(keys.OBS_KEYFRAME_INDEX), i, 0)

@@ -57,6 +57,26 @@ def test_detect_balance_gives_yes_and_no_equal_weight(dataset):
     assert policy.detect_answer_counts == Counter({prompts.YES: 3, prompts.NO: 1})
 
 
+def test_cause_balance_gives_each_cause_equal_weight(dataset):
+    from tests.policy.conftest import frame_indices
+
+    policy, pre, _ = make_small_policy(
+        dataset,
+        cofinetune={"fast_weight": 0, "detect_weight": 0, "correct_weight": 0, "detect_balance": False},
+    )
+    idx = frame_indices(dataset)
+    pick = idx["position"][:2] + idx["rotation"][:1]  # 2 position, 1 rotation: only cause rows
+    batch = pre(raw_batch(dataset, pick))
+    policy.train()
+    plain, _ = policy.forward(batch, reduction="none")
+    assert not policy.config.cofinetune.cause_balance  # off by default
+    policy.config.cofinetune.cause_balance = True
+    policy.reset_detect_balance()
+    balanced, _ = policy.forward(batch, reduction="none")
+    weights = torch.tensor([3 / 6, 3 / 6, 3 / 3])  # seen / (3 causes x seen[answer])
+    torch.testing.assert_close(balanced.detach(), plain.detach() * weights)
+
+
 def test_literal_tokens_only_weigh_in_with_their_weight(dataset):
     policy, pre, _ = make_small_policy(
         dataset,
