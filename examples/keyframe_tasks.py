@@ -167,7 +167,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--results_file", default=None)
     parser.add_argument("--slow", action="store_true", help="SC-VLA on the keyframe faults; + Fast+Slow")
     parser.add_argument("--max_corrections", type=int, default=3, help="the Fast + Slow row's, per episode")
-    parser.add_argument("--scvla_args", nargs="*", default=[], help="more lerobot-train flags for SC-VLA")
+    parser.add_argument("--scvla_arg", action="append", default=[], help="a lerobot-train flag for SC-VLA")
     args = parser.parse_args(argv)
     prov = provenance()  # the commit the run starts from (the files are written hours later)
     start = time.time()
@@ -192,10 +192,9 @@ def main(argv: list[str] | None = None) -> int:
         faults = json.loads((scvla_data / "meta" / "scvla_build.json").read_text())
         trained_on = "the keyframe faults of the same seeds"
         print(f"keyframe faults: {faults['summary']} in {time.time() - t0:.0f} s")
-    scvla_flags = ["--policy.type=scvla", f"--policy.image_size={args.image_size}", *args.scvla_args]
+    scvla_flags = ["--policy.type=scvla", f"--policy.image_size={args.image_size}", *args.scvla_arg]
     scvla, _ = train("scvla", scvla_flags, scvla_data, out, args.steps, args.batch_size, scvla_repo)
-    if args.scvla_args:
-        budget += ", " + " ".join(args.scvla_args)
+    scvla_budget = ", ".join([budget, *args.scvla_arg])
     act, _ = train("act", ACT_ARGS, data, out, args.steps, args.batch_size)
     fast_log = out / "scvla_fast_rollout.jsonl"
     fast_log.unlink(missing_ok=True)
@@ -207,7 +206,7 @@ def main(argv: list[str] | None = None) -> int:
         (evaluate("act", [f"--policy.path={act}"], out, args.trials, args.image_size, args.seed),
          {"policy": "LeRobot ACT (ResNet-18 from scratch), image + state", "budget": budget}),
         (fast, {"policy": f"SC-VLA fast (tiny backbone from scratch), image + task, trained on {trained_on}",
-                "budget": budget}),
+                "budget": scvla_budget}),
     ]  # fmt: skip
     if args.slow:
         log = out / "scvla_fast_slow_rollout.jsonl"
@@ -218,7 +217,7 @@ def main(argv: list[str] | None = None) -> int:
         run.figures = rollout_figures(log, run.n_episodes, args.image_size)
         rows.append((run, {"policy": "the same checkpoint with the slow system after every keyframe",
                            "corrections": f"up to {args.max_corrections} per episode (model's own keyframe)",
-                           "budget": budget}))  # fmt: skip
+                           "budget": scvla_budget}))  # fmt: skip
     rows.append(
         (evaluate("demonstrator", ["--policy.type=scvla_demonstrator"], out, args.trials, args.image_size,
                   args.seed),
