@@ -30,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shutil
 import subprocess
 import sys
 import time
@@ -61,18 +62,34 @@ def _run(cmd: list[str], log: Path) -> float:
 
 
 def train(
-    name: str, args: list[str], data: Path, out: Path, steps: int, batch_size: int, repo_id: str = REPO_ID
+    name: str,
+    args: list[str],
+    data: Path,
+    out: Path,
+    steps: int,
+    batch_size: int,
+    repo_id: str = REPO_ID,
+    reuse: bool = False,
 ) -> tuple[Path, float]:
-    """``lerobot-train`` of one row on ``data``; returns its checkpoint and wall time."""
+    """``lerobot-train`` of one row on ``data``; returns its checkpoint and wall time.
+
+    With ``reuse``, a checkpoint already in ``<out>/<name>`` is returned as it is (0 s): only for a rerun
+    of the same command, e.g. after an evaluation failed.
+    """
+    checkpoint = out / name / "checkpoints" / "last" / "pretrained_model"
+    if reuse and (checkpoint / "config.json").is_file():
+        print(f"reusing {checkpoint}")
+        return checkpoint, 0.0
     cmd = [
         lerobot_train_executable(), *args, f"--dataset.repo_id={repo_id}", f"--dataset.root={data}",
         f"--output_dir={out / name}", f"--steps={steps}", f"--batch_size={batch_size}", "--policy.device=cpu",
         "--policy.push_to_hub=false", "--wandb.enable=false", "--num_workers=0",
         f"--log_freq={max(1, steps // 10)}", f"--save_freq={steps}",
     ]  # fmt: skip
+    shutil.rmtree(out / name, ignore_errors=True)  # lerobot-train refuses an existing output folder
     seconds = _run(cmd, out / f"{name}_train.log")
     print(f"trained {name}: {steps} steps in {seconds:.0f} s")
-    return out / name / "checkpoints" / "last" / "pretrained_model", seconds
+    return checkpoint, seconds
 
 
 def evaluate(name: str, policy: list[str], out: Path, trials: int, image_size: int, seed: int) -> RunResult:
@@ -167,6 +184,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--results_file", default=None)
     parser.add_argument("--slow", action="store_true", help="SC-VLA on the keyframe faults; + Fast+Slow")
     parser.add_argument("--max_corrections", type=int, default=3, help="the Fast + Slow row's, per episode")
+    parser.add_argument("--reuse_checkpoints", action="store_true", help="rerun: keep trained checkpoints")
     parser.add_argument("--scvla_arg", action="append", default=[], help="a lerobot-train flag for SC-VLA")
     args = parser.parse_args(argv)
     prov = provenance()  # the commit the run starts from (the files are written hours later)
@@ -193,9 +211,10 @@ def main(argv: list[str] | None = None) -> int:
         trained_on = "the keyframe faults of the same seeds"
         print(f"keyframe faults: {faults['summary']} in {time.time() - t0:.0f} s")
     scvla_flags = ["--policy.type=scvla", f"--policy.image_size={args.image_size}", *args.scvla_arg]
-    scvla, _ = train("scvla", scvla_flags, scvla_data, out, args.steps, args.batch_size, scvla_repo)
+    scvla, _ = train("scvla", scvla_flags, scvla_data, out, args.steps, args.batch_size, scvla_repo,
+                     args.reuse_checkpoints)  # fmt: skip
     scvla_budget = ", ".join([budget, *args.scvla_arg])
-    act, _ = train("act", ACT_ARGS, data, out, args.steps, args.batch_size)
+    act, _ = train("act", ACT_ARGS, data, out, args.steps, args.batch_size, reuse=args.reuse_checkpoints)
     fast_log = out / "scvla_fast_rollout.jsonl"
     fast_log.unlink(missing_ok=True)
     fast_args = [f"--policy.path={scvla}", f"--policy.rollout_log={fast_log}"]

@@ -507,9 +507,9 @@ class SCVLAPolicy(PreTrainedPolicy):
         front = batch[self.config.front_key][i]
         action, system = None, "fast"
         if memory.front is not None and memory.action is not None and self.config.slow.max_corrections > 0:
-            system = keyframe_slow_system(self.slow_system, self.config.ablations.slow_system)
+            checker = keyframe_slow_system(self.slow_system, self.config.ablations.slow_system)
             obs = memory.observed(self.slow_observation(batch, i, attempt=index), front)
-            decision = system.after_keyframe(obs, memory)
+            decision = checker.after_keyframe(obs, memory)
             trace.decision = decision.reason
             if decision.action is not None:
                 action, system = decision.action, self.slow_system.name

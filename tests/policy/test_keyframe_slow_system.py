@@ -71,7 +71,7 @@ def test_an_unanswered_cause_is_corrected_as_a_position_error():
     assert "because of a position error" in model.asked[-1][1]
 
 
-def test_the_policy_checks_each_keyframe_after_it_ran_and_spends_the_budget_on_corrections():
+def test_the_policy_checks_each_keyframe_after_it_ran_and_spends_the_budget_on_corrections(tmp_path):
     from lerobot.configs.types import FeatureType, PolicyFeature
 
     from lerobot_scvla import keys
@@ -79,7 +79,8 @@ def test_the_policy_checks_each_keyframe_after_it_ran_and_spends_the_budget_on_c
     from lerobot_scvla.policy.processor_steps import POSE_OFFSET, POSE_SCALE
     from tests.policy.conftest import small_config
 
-    cfg = small_config(gripper_action=True, slow={"max_corrections": 1})
+    log = tmp_path / "rollout.jsonl"
+    cfg = small_config(gripper_action=True, slow={"max_corrections": 1}, rollout_log=str(log))
     cfg.input_features = {cfg.front_key: PolicyFeature(type=FeatureType.VISUAL, shape=(3, 32, 32))}
     cfg.output_features = {"action": PolicyFeature(type=FeatureType.ACTION, shape=(10,))}
     policy = SCVLAPolicy(cfg)
@@ -108,6 +109,12 @@ def test_the_policy_checks_each_keyframe_after_it_ran_and_spends_the_budget_on_c
     assert fast_calls == [0, 0, 0]
     policy.select_action(batch(1, 0.5))
     assert len(model.asked) == 6
+    from lerobot_scvla.rollout_log import PolicyAttemptRecord, read_records
+
+    records = [r for r in read_records(log) if isinstance(r, PolicyAttemptRecord)]
+    assert [(r.attempt, r.system) for r in records] == [(0, "fast"), (1, "slow"), (2, "fast"), (0, "fast"),
+                                                        (1, "slow")]  # fmt: skip
+    assert records[1].decision == "correction 1 (position)"
 
 
 def test_keyframe_tasks_refuse_another_slow_system():
