@@ -127,5 +127,17 @@ def build_task_shards(
     return root
 
 
+def per_task_totals(infos: list[dict[str, Any]], counts: tuple[str, ...]) -> dict[str, dict[str, Any]]:
+    """The shards' infos summed per task (``episodes``, ``kept``, ``frames``, ``counts``; seeds joined)."""
+    per_task: dict[str, dict[str, Any]] = {}
+    summed = ("episodes", "kept", "frames", *counts)
+    for info in infos:
+        row = per_task.setdefault(info["task"], {**dict.fromkeys(summed, 0), "failed_seeds": []})
+        for key in summed:
+            row[key] += info[key]
+        row["failed_seeds"] += info["failed_seeds"]
+    return per_task
+
+
 __all__ = ["PARAMS_FILE", "SHARD_INFO", "ShardRecorder", "build_task_shards", "open_work_dir",
-           "publish_shard", "shard_name"]  # fmt: skip
+           "per_task_totals", "publish_shard", "shard_name"]  # fmt: skip

@@ -16,7 +16,7 @@ from tqdm import tqdm
 
 from dataset_builders.keyframe_demos.config import BuildKeyframeDemosConfig
 from dataset_builders.keyframe_demos.record import demo_features, record_episode
-from dataset_builders.keyframe_shards import build_task_shards, publish_shard, shard_name
+from dataset_builders.keyframe_shards import build_task_shards, per_task_totals, publish_shard, shard_name
 
 ROBOT_TYPE = "scvla_floating_gripper"
 
@@ -75,13 +75,7 @@ def build_keyframe_demos(cfg: BuildKeyframeDemosConfig) -> Path:
 
 def build_record(cfg: BuildKeyframeDemosConfig, infos: list[dict[str, Any]]) -> dict[str, Any]:
     """The build record (``meta/scvla_build.json``): parameters and, per task, what was kept."""
-    per_task: dict[str, dict[str, Any]] = {}
-    for info in infos:
-        row = per_task.setdefault(info["task"], {"episodes": 0, "kept": 0, "frames": 0, "failed_seeds": [],
-                                                 "not_arrived": 0})  # fmt: skip
-        for key in ("episodes", "kept", "frames", "not_arrived"):
-            row[key] += info[key]
-        row["failed_seeds"] += info["failed_seeds"]
+    per_task = per_task_totals(infos, ("not_arrived",))
     return {
         "generator": "dataset_builders.keyframe_demos (lerobot_scvla)",
         "params": cfg.generation_params(),

@@ -18,7 +18,7 @@ from tqdm import tqdm
 from dataset_builders.keyframe_demos.build import ROBOT_TYPE
 from dataset_builders.keyframe_faults.config import BuildKeyframeFaultsConfig
 from dataset_builders.keyframe_faults.record import fault_features, record_seed
-from dataset_builders.keyframe_shards import build_task_shards, publish_shard, shard_name
+from dataset_builders.keyframe_shards import build_task_shards, per_task_totals, publish_shard, shard_name
 from lerobot_scvla.envs.configuration_keyframes import SPLIT_SEED_BASE
 
 COUNTS = ("clean", "faulty", "lost", "retry_saved", "backup_saved")
@@ -80,13 +80,7 @@ def build_keyframe_faults(cfg: BuildKeyframeFaultsConfig) -> Path:
 
 def build_record(cfg: BuildKeyframeFaultsConfig, infos: list[dict[str, Any]]) -> dict[str, Any]:
     """The build record (``meta/scvla_build.json``): parameters and, per task, what was recorded."""
-    per_task: dict[str, dict[str, Any]] = {}
-    for info in infos:
-        row = per_task.setdefault(info["task"], {"episodes": 0, "kept": 0, "frames": 0, "failed_seeds": [],
-                                                 **dict.fromkeys(COUNTS, 0)})  # fmt: skip
-        for key in ("episodes", "kept", "frames", *COUNTS):
-            row[key] += info[key]
-        row["failed_seeds"] += info["failed_seeds"]
+    per_task = per_task_totals(infos, COUNTS)
     return {
         "generator": "dataset_builders.keyframe_faults (lerobot_scvla)",
         "params": cfg.generation_params(),
