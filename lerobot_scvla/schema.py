@@ -34,7 +34,8 @@ class FailureCause(IntEnum):
 
     ``OTHER`` (touched the right part within 30° and still failed) is kept in the data but is not a class the
     model answers. ``GRIPPER`` (a keyframe's gripper command was wrong: a missed grasp) labels the keyframe
-    tasks' fault samples (``scvla-build-keyframe-faults``); the cause prompt does not answer it yet.
+    tasks' fault samples (``scvla-build-keyframe-faults``); only the keyframe cause prompt answers it
+    (``prompts.KEYFRAME_CAUSES``), not the articulated tasks' one.
     """
 
     NONE = 0
