@@ -69,3 +69,55 @@ def tiny_act_dataset(render_device, tmp_path_factory) -> TinyDataset:
         repo_id="local/scvla_tiny_act",
         state_placeholder=True,
     )
+
+
+@dataclass(frozen=True)
+class ResumedBuild:
+    """What :func:`build_killed_after_one_shard` saw.
+
+    Attributes:
+        root: the finished dataset's folder (the second run's return value).
+        shards_after_kill: the finished shard folders the killed run left, in order.
+        root_after_kill: whether the dataset folder existed after the kill.
+        resumed: ``(task, first episode)`` of every shard the second run recorded.
+    """
+
+    root: Path
+    shards_after_kill: list[str]
+    root_after_kill: bool
+    resumed: list[tuple[str, int]]
+
+
+def build_killed_after_one_shard(module: Any, build: str, cfg: Any) -> ResumedBuild:
+    """Runs ``module.<build>(cfg)``, killed (``KeyboardInterrupt``) after its first shard, then to the end.
+
+    ``module.build_shard(cfg, task, start, ...)`` is the shard recorder both keyframe-task builders call.
+    """
+    real = module.build_shard
+    calls: list[tuple[str, int]] = []
+
+    def dies_after_one(*args, **kwargs):
+        if calls:
+            raise KeyboardInterrupt("killed")
+        calls.append((args[1], args[2]))
+        return real(*args, **kwargs)
+
+    def counting(*args, **kwargs):
+        calls.append((args[1], args[2]))
+        return real(*args, **kwargs)
+
+    module.build_shard = dies_after_one
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            getattr(module, build)(cfg)
+    finally:
+        module.build_shard = real
+    shards = sorted(p.name for p in (cfg.resolved_work_dir() / "shards").iterdir())
+    root_after_kill = cfg.output_root().exists()
+    calls.clear()
+    module.build_shard = counting
+    try:
+        root = getattr(module, build)(cfg)
+    finally:
+        module.build_shard = real
+    return ResumedBuild(root, shards, root_after_kill, list(calls))

@@ -16,6 +16,7 @@ import pytest
 
 from dataset_builders.keyframe_demos.config import BuildKeyframeDemosConfig
 from lerobot_scvla import keys
+from tests.builders.conftest import build_killed_after_one_shard
 from tests.conftest import venv_command
 
 TASKS = "close_box,take_usb_out"
@@ -47,36 +48,16 @@ def demo_dataset(tmp_path_factory, render_device):
 
     root = tmp_path_factory.mktemp("kf") / "demos"
     cfg = _cfg(root)
-    real = build.build_shard
-    calls: list[str] = []
-
-    def dies_after_one(*args, **kwargs):
-        if calls:
-            raise KeyboardInterrupt("killed")
-        calls.append(args[1])
-        return real(*args, **kwargs)
-
-    build.build_shard = dies_after_one
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            build.build_keyframe_demos(cfg)
-    finally:
-        build.build_shard = real
+    run = build_killed_after_one_shard(build, "build_keyframe_demos", cfg)
+    assert run.shards_after_kill == ["close_box-000000"]
+    assert not run.root_after_kill
+    assert run.root == root
+    assert run.resumed == [
+        ("close_box", 1),
+        ("take_usb_out", 0),
+        ("take_usb_out", 1),
+    ]  # the finished one kept
     work = cfg.resolved_work_dir()
-    assert [p.name for p in (work / "shards").iterdir()] == ["close_box-000000"]
-    assert not root.exists()
-    resumed: list[str] = []
-
-    def counting(*args, **kwargs):
-        resumed.append(f"{args[1]}-{args[2]}")
-        return real(*args, **kwargs)
-
-    build.build_shard = counting
-    try:
-        assert build.build_keyframe_demos(cfg) == root
-    finally:
-        build.build_shard = real
-    assert resumed == ["close_box-1", "take_usb_out-0", "take_usb_out-1"]  # the finished shard is kept
     assert not work.exists()
     return root
 

@@ -19,6 +19,7 @@ from lerobot_scvla import keys
 from lerobot_scvla.schema import FailureCause
 from lerobot_scvla.sim.keyframe_tasks.faults import KeyframeFault
 from lerobot_scvla.sim.keyframe_tasks.tasks import TASK_NAMES
+from tests.builders.conftest import build_killed_after_one_shard
 from tests.conftest import venv_command
 
 SIZE = 64
@@ -69,35 +70,10 @@ def fault_dataset(tmp_path_factory, render_device):
     import dataset_builders.keyframe_faults.build as build
 
     root = tmp_path_factory.mktemp("kff") / "faults"
-    cfg = _cfg(root)
-    real = build.build_shard
-    calls: list[int] = []
-
-    def dies_after_one(*args, **kwargs):
-        if calls:
-            raise KeyboardInterrupt("killed")
-        calls.append(args[2])
-        return real(*args, **kwargs)
-
-    build.build_shard = dies_after_one
-    try:
-        with pytest.raises(KeyboardInterrupt):
-            build.build_keyframe_faults(cfg)
-    finally:
-        build.build_shard = real
-    assert [p.name for p in (cfg.resolved_work_dir() / "shards").iterdir()] == ["take_usb_out-000000"]
-    resumed: list[int] = []
-
-    def counting(*args, **kwargs):
-        resumed.append(args[2])
-        return real(*args, **kwargs)
-
-    build.build_shard = counting
-    try:
-        assert build.build_keyframe_faults(cfg) == root
-    finally:
-        build.build_shard = real
-    assert resumed == [1]  # the finished shard is kept
+    run = build_killed_after_one_shard(build, "build_keyframe_faults", _cfg(root))
+    assert run.shards_after_kill == ["take_usb_out-000000"]
+    assert run.root == root
+    assert run.resumed == [("take_usb_out", 1)]  # the finished shard is kept
     return root
 
 
