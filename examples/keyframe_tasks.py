@@ -43,6 +43,7 @@ from dataset_builders.keyframe_faults.config import BuildKeyframeFaultsConfig
 from lerobot_scvla.eval_runner import lerobot_eval_executable
 from lerobot_scvla.policy.train import lerobot_train_executable
 from lerobot_scvla.results_file import EpisodeOutcome, ResultsFile, RunResult, provenance
+from lerobot_scvla.sim.keyframe_tasks.faults import POSITION_OFFSET
 from lerobot_scvla.sim.keyframe_tasks.tasks import TASK_NAMES
 
 REPO_ID = "local/scvla_keyframe_demos"
@@ -50,6 +51,15 @@ FAULTS_REPO_ID = "local/scvla_keyframe_faults"
 FAULTS_TEST_REPO_ID = "local/scvla_keyframe_faults_test"
 ACT_ARGS = ["--policy.type=act", "--policy.chunk_size=1", "--policy.n_action_steps=1",
             "--policy.use_vae=false", "--policy.pretrained_backbone_weights=null"]  # fmt: skip
+
+
+def _offset_range(text: str) -> tuple[float, float]:
+    """``MIN,MAX`` (m) for ``--position_offset``."""
+    try:
+        lo, hi = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected MIN,MAX in metres, got {text!r}") from None
+    return lo, hi
 
 
 def _run(cmd: list[str], log: Path) -> float:
@@ -156,7 +166,9 @@ def rollout_figures(log: Path, n_episodes: int, image_size: int, threshold: floa
     }
 
 
-def held_out_detection(checkpoint: Path, trials: int, seed: int, image_size: int, out: Path) -> dict:
+def held_out_detection(
+    checkpoint: Path, trials: int, seed: int, image_size: int, out: Path, position_offset: tuple[float, float]
+) -> dict:
     """Detection and cause of ``checkpoint`` on the fault dataset of the test scenes (figure_slow_system)."""
     sys.path.insert(0, str(Path(__file__).parent))
     from figure_slow_system import detection_accuracy
@@ -164,7 +176,7 @@ def held_out_detection(checkpoint: Path, trials: int, seed: int, image_size: int
     root = build_keyframe_faults(
         BuildKeyframeFaultsConfig(split="test", episodes_per_task=trials, first_episode=seed,
                                   image_size=image_size, root=str(out / "faults_test"),
-                                  repo_id=FAULTS_TEST_REPO_ID)
+                                  repo_id=FAULTS_TEST_REPO_ID, position_offset=position_offset)
     )  # fmt: skip
     record = json.loads((root / "meta" / "scvla_build.json").read_text())
     figures = detection_accuracy(checkpoint, root, FAULTS_TEST_REPO_ID, limit=100_000)
@@ -186,6 +198,12 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max_corrections", type=int, default=3, help="the Fast + Slow row's, per episode")
     parser.add_argument("--reuse_checkpoints", action="store_true", help="rerun: keep trained checkpoints")
     parser.add_argument("--scvla_arg", action="append", default=[], help="a lerobot-train flag for SC-VLA")
+    parser.add_argument(
+        "--position_offset",
+        type=_offset_range,
+        default=POSITION_OFFSET,
+        help="--slow: the position faults' range in m, MIN,MAX (train and test fault data)",
+    )
     args = parser.parse_args(argv)
     prov = provenance()  # the commit the run starts from (the files are written hours later)
     start = time.time()
@@ -205,10 +223,12 @@ def main(argv: list[str] | None = None) -> int:
         t0 = time.time()
         scvla_data, scvla_repo = build_keyframe_faults(
             BuildKeyframeFaultsConfig(episodes_per_task=args.demos, image_size=args.image_size,
-                                      root=str(out / "faults"), repo_id=FAULTS_REPO_ID)
+                                      root=str(out / "faults"), repo_id=FAULTS_REPO_ID,
+                                      position_offset=args.position_offset)
         ), FAULTS_REPO_ID  # fmt: skip
         faults = json.loads((scvla_data / "meta" / "scvla_build.json").read_text())
-        trained_on = "the keyframe faults of the same seeds"
+        lo, hi = (round(100 * v, 1) for v in args.position_offset)
+        trained_on = f"the keyframe faults of the same seeds (position faults {lo:g}-{hi:g} cm)"
         print(f"keyframe faults: {faults['summary']} in {time.time() - t0:.0f} s")
     scvla_flags = ["--policy.type=scvla", f"--policy.image_size={args.image_size}", *args.scvla_arg]
     scvla, _ = train("scvla", scvla_flags, scvla_data, out, args.steps, args.batch_size, scvla_repo,
@@ -266,7 +286,8 @@ def main(argv: list[str] | None = None) -> int:
         if args.slow:
             target = Path(args.results_file)
             target = target.with_name(f"{target.stem}_detection{target.suffix}")
-            figures = held_out_detection(scvla, args.trials, args.seed, args.image_size, out)
+            figures = held_out_detection(scvla, args.trials, args.seed, args.image_size, out,
+                                         args.position_offset)  # fmt: skip
             target.write_text(json.dumps({**prov, **figures}, indent=1) + "\n")
             print(f"held-out detection: {target}")
     print(f"done in {time.time() - start:.0f} s")

@@ -42,7 +42,13 @@ def build_shard(
                             "failed_seeds": [], "frames": 0, **dict.fromkeys(COUNTS, 0)}  # fmt: skip
     for episode in range(start, start + count):
         record = record_seed(
-            world, task, SPLIT_SEED_BASE[cfg.split] + episode, cfg.fault_kinds, cfg.draws, cfg.pose_frame
+            world,
+            task,
+            SPLIT_SEED_BASE[cfg.split] + episode,
+            cfg.fault_kinds,
+            cfg.draws,
+            cfg.pose_frame,
+            cfg.fault_sizes,
         )
         if bar is not None:
             bar.update(1)

@@ -5,7 +5,12 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from dataset_builders.keyframe_demos.config import KeyframeTaskShardsConfig
-from lerobot_scvla.sim.keyframe_tasks.faults import KeyframeFault
+from lerobot_scvla.sim.keyframe_tasks.faults import (
+    POSITION_OFFSET,
+    ROTATION_OFFSET,
+    FaultSizes,
+    KeyframeFault,
+)
 
 DEFAULT_REPO_ID = "local/scvla_keyframe_faults"
 
@@ -24,6 +29,9 @@ class BuildKeyframeFaultsConfig(KeyframeTaskShardsConfig):
         faults: comma-separated faults to apply to every keyframe (``position``, ``rotation``, ``gripper``;
             :mod:`lerobot_scvla.sim.keyframe_tasks.faults`).
         draws: faulty versions of each (keyframe, fault), each drawn from its own stable seed.
+        position_offset: a position fault's distance range (m), ``[min,max]``; the default is sized to miss a
+            1.5-5 cm part, a wider one (e.g. ``[0.02,0.15]``) to the fast system's own keyframe errors.
+        rotation_offset: a rotation fault's angle range (degrees), ``[min,max]``.
     """
 
     episodes_per_task: int = 20
@@ -31,12 +39,27 @@ class BuildKeyframeFaultsConfig(KeyframeTaskShardsConfig):
     repo_id: str = DEFAULT_REPO_ID
     faults: str = "position,rotation,gripper"
     draws: int = 1
+    position_offset: tuple[float, float] = POSITION_OFFSET
+    rotation_offset: tuple[float, float] = ROTATION_OFFSET
 
     def __post_init__(self) -> None:
         super().__post_init__()
         self.fault_kinds  # noqa: B018  (validates --faults)
+        self.fault_sizes  # noqa: B018  (validates the ranges)
         if not 1 <= self.draws <= MAX_DRAWS:
             raise ValueError(f"--draws must be in 1..{MAX_DRAWS}, got {self.draws}.")
+
+    @property
+    def fault_sizes(self) -> FaultSizes:
+        """The drawn faults' ranges.
+
+        Raises:
+            ValueError: for a range that is not ``0 <= min <= max``.
+        """
+        try:
+            return FaultSizes(tuple(self.position_offset), tuple(self.rotation_offset))
+        except ValueError as err:
+            raise ValueError(f"--position_offset / --rotation_offset: {err}") from None
 
     @property
     def fault_kinds(self) -> list[KeyframeFault]:

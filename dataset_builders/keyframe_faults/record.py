@@ -44,9 +44,16 @@ from lerobot_scvla.pose import POSE_DIM
 from lerobot_scvla.schema import FailureCause, dataset_features
 from lerobot_scvla.sim.keyframe_tasks.codec import KEYFRAME_ACTION_DIM, encode_keyframe
 from lerobot_scvla.sim.keyframe_tasks.demonstrator import Keyframe7
-from lerobot_scvla.sim.keyframe_tasks.faults import KeyframeFault, execute_fault, finish_demo, replay_demo
+from lerobot_scvla.sim.keyframe_tasks.faults import (
+    DEFAULT_SIZES,
+    FaultSizes,
+    KeyframeFault,
+    execute_fault,
+    finish_demo,
+    replay_demo,
+)
 from lerobot_scvla.sim.keyframe_tasks.keyframe_world import TASK_DESCRIPTIONS, KeyframeWorld, task_index
-from lerobot_scvla.sim.keyframe_tasks.subgoals import ROLES, check_subgoal, keyframe_role
+from lerobot_scvla.sim.keyframe_tasks.subgoals import ROLES, SubgoalCheck, check_subgoal, keyframe_role
 
 KEYFRAME_ROLE = "keyframe.role"
 KEYFRAME_FAULT = "keyframe.fault"
@@ -166,19 +173,51 @@ def _frame(
     }
 
 
-def _continue_fault(
-    world: KeyframeWorld, task: str, seed: int, index: int, fault: KeyframeFault, draw: int, start: int
-) -> bool:
-    """Rebuilds keyframe ``index``'s faulty state and runs the demonstrator's keyframes from ``start``."""
-    plan = replay_demo(world, task, seed, index)
-    execute_fault(world, plan, index, fault, fault_rng(task, seed, index, fault, draw))
-    return finish_demo(world, plan, start)
+@dataclass(frozen=True)
+class FaultDraw:
+    """One faulty keyframe: which task seed, keyframe, fault and draw, at which sizes."""
+
+    task: str
+    seed: int
+    index: int
+    fault: KeyframeFault
+    draw: int
+    sizes: FaultSizes = DEFAULT_SIZES
+
+    @property
+    def failure_id(self) -> int:
+        """Its stable failure id (:func:`failure_id`; the sizes are the dataset's, not part of the id)."""
+        return failure_id(self.task, self.seed, self.index, self.fault, self.draw)
+
+    def run(self, world: KeyframeWorld) -> tuple[list[Keyframe7], Keyframe7, SubgoalCheck]:
+        """Replays the demonstration up to the keyframe and runs it with the fault (the same state each time).
+
+        Returns:
+            The demonstrator's plan, the executed faulty keyframe, and its sub-goal reading.
+        """
+        plan = replay_demo(world, self.task, self.seed, self.index)
+        rng = fault_rng(self.task, self.seed, self.index, self.fault, self.draw)
+        return plan, *execute_fault(world, plan, self.index, self.fault, rng, self.sizes)
+
+    def continued(self, world: KeyframeWorld, start: int) -> bool:
+        """Rebuilds the faulty state and runs the demonstrator's keyframes from ``start``; the success."""
+        plan, _, _ = self.run(world)
+        return finish_demo(world, plan, start)
 
 
 def record_seed(
-    world: KeyframeWorld, task: str, task_seed: int, faults: list[KeyframeFault], draws: int, pose_frame: str
+    world: KeyframeWorld,
+    task: str,
+    task_seed: int,
+    faults: list[KeyframeFault],
+    draws: int,
+    pose_frame: str,
+    sizes: FaultSizes = DEFAULT_SIZES,
 ) -> FaultSeedRecord:
-    """Records task ``task`` at seed ``task_seed``: its clean keyframes and every (keyframe, fault, draw)."""
+    """Records task ``task`` at seed ``task_seed``: its clean keyframes and every (keyframe, fault, draw).
+
+    ``sizes`` are the drawn faults' ranges (``--position_offset``, ``--rotation_offset``).
+    """
     out = FaultSeedRecord(task, task_seed, description=TASK_DESCRIPTIONS[task])
     counts = dict.fromkeys(("clean", "faulty", "lost", "retry_saved", "backup_saved"), 0)
     out.counts = counts
@@ -203,7 +242,8 @@ def record_seed(
     for k in range(len(clean)):
         for fault in faults:
             for draw in range(draws):
-                frame = _fault_frame(world, task, task_seed, k, fault, draw, pose_frame, befores[k])
+                draw_k = FaultDraw(task, task_seed, k, fault, draw, sizes)
+                frame = _fault_frame(world, draw_k, pose_frame, befores[k])
                 out.frames.append(frame)
                 counts["faulty"] += 1
                 counts["lost"] += int(frame[KEYFRAME_REST][0] == 0)
@@ -214,26 +254,22 @@ def record_seed(
 
 def _fault_frame(
     world: KeyframeWorld,
-    task: str,
-    task_seed: int,
-    k: int,
-    fault: KeyframeFault,
-    draw: int,
+    draw: FaultDraw,
     pose_frame: str,
     before: tuple[NDArray[np.uint8], NDArray[np.float32]],
 ) -> dict[str, Any]:
-    """Keyframe ``k`` with one fault, its end state and its three continuations, as one frame."""
-    plan = replay_demo(world, task, task_seed, k)
-    executed, check = execute_fault(world, plan, k, fault, fault_rng(task, task_seed, k, fault, draw))
+    """One faulty keyframe, its end state and its three continuations, as one frame."""
+    k = draw.index
+    plan, executed, check = draw.run(world)
     end_state = world.render()
     rest = finish_demo(world, plan, k + 1)
     retry = backup = NOT_RUN
     if not rest:
-        retry = _continue_fault(world, task, task_seed, k, fault, draw, k)
+        retry = draw.continued(world, k)
         if k > 0:
-            backup = _continue_fault(world, task, task_seed, k, fault, draw, k - 1)
-    facts = {KEYFRAME_TASK_SEED: task_seed, KEYFRAME_ARRIVED: check.arrived,
-             KEYFRAME_FAULT: FAULT_CAUSES[fault].value, KEYFRAME_SUBGOAL: check.reached,
+            backup = draw.continued(world, k - 1)
+    facts = {KEYFRAME_TASK_SEED: draw.seed, KEYFRAME_ARRIVED: check.arrived,
+             KEYFRAME_FAULT: FAULT_CAUSES[draw.fault].value, KEYFRAME_SUBGOAL: check.reached,
              KEYFRAME_REST: rest, KEYFRAME_RETRY: retry, KEYFRAME_BACKUP: backup,
-             keys.FAILURE_ID: -1 if rest else failure_id(task, task_seed, k, fault, draw)}  # fmt: skip
+             keys.FAILURE_ID: -1 if rest else draw.failure_id}  # fmt: skip
     return _frame(world, pose_frame, before, end_state, plan, k, executed, facts)

@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import subprocess
 
+import draccus
 import numpy as np
 import pytest
 
@@ -17,7 +18,7 @@ from dataset_builders.keyframe_faults.config import BuildKeyframeFaultsConfig
 from dataset_builders.keyframe_faults.record import FAULT_CAUSES, failure_id, fault_rng
 from lerobot_scvla import keys
 from lerobot_scvla.schema import FailureCause
-from lerobot_scvla.sim.keyframe_tasks.faults import KeyframeFault
+from lerobot_scvla.sim.keyframe_tasks.faults import ROTATION_OFFSET, KeyframeFault
 from lerobot_scvla.sim.keyframe_tasks.tasks import TASK_NAMES
 from tests.builders.conftest import build_killed_after_one_shard
 from tests.conftest import venv_command
@@ -42,6 +43,17 @@ def test_config_orders_the_faults_and_names_the_bad_flag():
         BuildKeyframeFaultsConfig(draws=0)
     with pytest.raises(ValueError, match="open_drawer"):
         BuildKeyframeFaultsConfig(task="open_drawer")
+
+
+def test_fault_ranges_parse_from_the_command_line_and_are_part_of_the_dataset():
+    cfg = draccus.parse(BuildKeyframeFaultsConfig, args=["--position_offset=[0.02,0.15]"])
+    assert cfg.fault_sizes.position == (0.02, 0.15) and cfg.fault_sizes.rotation == ROTATION_OFFSET
+    assert (
+        cfg.generation_params()["position_offset"]
+        != BuildKeyframeFaultsConfig().generation_params()["position_offset"]
+    )
+    with pytest.raises(ValueError, match="--position_offset"):
+        BuildKeyframeFaultsConfig(position_offset=(0.15, 0.02))
 
 
 def test_the_cli_rejects_a_bad_fault_in_one_line():

@@ -10,6 +10,7 @@ from lerobot_scvla.sim.keyframe_tasks.demonstrator import Keyframe7
 from lerobot_scvla.sim.keyframe_tasks.faults import (
     POSITION_OFFSET,
     ROTATION_OFFSET,
+    FaultSizes,
     KeyframeFault,
     faulty_keyframe,
     run_with_fault,
@@ -71,6 +72,20 @@ def test_faults_stay_in_their_ranges(seed):
     assert ROTATION_OFFSET[0] <= angle <= ROTATION_OFFSET[1] and np.allclose(turned.position, kf.position)
     flipped = faulty_keyframe(kf, "gripper", rng)
     assert flipped.gripper_open and np.allclose(flipped.position, kf.position)
+
+
+def test_fault_sizes_set_the_drawn_ranges_and_reject_a_reversed_one():
+    sizes = FaultSizes(position=(0.1, 0.15), rotation=(5.0, 10.0))
+    for seed in range(5):
+        rng = np.random.default_rng(seed)
+        moved = faulty_keyframe(_keyframe(), "position", rng, sizes)
+        assert 0.1 <= np.linalg.norm(moved.position - _keyframe().position) <= 0.15
+        turned = faulty_keyframe(_keyframe(), "rotation", rng, sizes)
+        assert 5.0 <= np.degrees(Rotation.from_matrix(turned.rotation).magnitude()) <= 10.0
+    with pytest.raises(ValueError, match="position"):
+        FaultSizes(position=(0.05, 0.02))
+    with pytest.raises(ValueError, match="rotation"):
+        FaultSizes(rotation=(-1.0, 5.0))
 
 
 def test_same_rng_gives_the_same_fault():

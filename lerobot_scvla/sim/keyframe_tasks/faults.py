@@ -5,9 +5,10 @@ corrected keyframe) come from perturbed demonstrations: the scripted demonstrato
 run as they are, keyframe ``k`` runs with one fault, and :func:`~.subgoals.check_subgoal` reads from the
 physical state whether keyframe ``k`` still did what it was for. A fault is one of
 
-* ``position``: the tool point moved by ``position_offset`` (uniform, m) in a uniformly drawn direction;
-* ``rotation``: the tool frame turned by ``rotation_offset`` (uniform, degrees) about a uniformly drawn axis
-  through the tool point;
+* ``position``: the tool point moved by :attr:`FaultSizes.position` (uniform, m) in a uniformly drawn
+  direction;
+* ``rotation``: the tool frame turned by :attr:`FaultSizes.rotation` (uniform, degrees) about a uniformly
+  drawn axis through the tool point;
 * ``gripper``: the keyframe's gripper command flipped; at a grasp that is a missed grasp (the fingers stay
   open). A release can only come at the end of a keyframe, and every task's pull keyframe releases at its
   end, so these tasks have no separate "released early" fault: opening before the pull is the missed grasp.
@@ -47,6 +48,27 @@ ROTATION_OFFSET = (25.0, 50.0)
 """A rotation fault's angle range (degrees)."""
 
 
+@dataclass(frozen=True)
+class FaultSizes:
+    """How large the drawn faults are (uniform ranges).
+
+    Attributes:
+        position: a position fault's distance range (m).
+        rotation: a rotation fault's angle range (degrees).
+    """
+
+    position: tuple[float, float] = POSITION_OFFSET
+    rotation: tuple[float, float] = ROTATION_OFFSET
+
+    def __post_init__(self) -> None:
+        for name, (lo, hi) in (("position", self.position), ("rotation", self.rotation)):
+            if not 0 <= lo <= hi:
+                raise ValueError(f"The {name} fault range must satisfy 0 <= min <= max, got ({lo}, {hi}).")
+
+
+DEFAULT_SIZES = FaultSizes()
+
+
 def _unit(rng: np.random.Generator) -> np.ndarray:
     v = rng.normal(size=3)
     return v / np.linalg.norm(v)
@@ -56,16 +78,15 @@ def faulty_keyframe(
     keyframe: Keyframe7,
     fault: KeyframeFault | str,
     rng: np.random.Generator,
-    position_offset: tuple[float, float] = POSITION_OFFSET,
-    rotation_offset: tuple[float, float] = ROTATION_OFFSET,
+    sizes: FaultSizes = DEFAULT_SIZES,
 ) -> Keyframe7:
-    """``keyframe`` with one fault of kind ``fault`` drawn from ``rng`` (see the module docstring)."""
+    """``keyframe`` with one fault of kind ``fault`` (size from ``sizes``) drawn from ``rng`` (the module)."""
     fault = KeyframeFault(fault)
     if fault is KeyframeFault.POSITION:
-        shift = rng.uniform(*position_offset) * _unit(rng)
+        shift = rng.uniform(*sizes.position) * _unit(rng)
         return replace(keyframe, position=keyframe.position + shift, label=f"{keyframe.label}/position")
     if fault is KeyframeFault.ROTATION:
-        turn = Rotation.from_rotvec(np.deg2rad(rng.uniform(*rotation_offset)) * _unit(rng)).as_matrix()
+        turn = Rotation.from_rotvec(np.deg2rad(rng.uniform(*sizes.rotation)) * _unit(rng)).as_matrix()
         return replace(keyframe, rotation=turn @ keyframe.rotation, label=f"{keyframe.label}/rotation")
     return replace(keyframe, gripper_open=not keyframe.gripper_open, label=f"{keyframe.label}/gripper")
 
@@ -130,9 +151,10 @@ def execute_fault(
     index: int,
     fault: KeyframeFault | str,
     rng: np.random.Generator,
+    sizes: FaultSizes = DEFAULT_SIZES,
 ) -> tuple[Keyframe7, SubgoalCheck]:
     """Runs keyframe ``index`` of ``plan`` with one fault drawn from ``rng``; returns it and its sub-goal."""
-    executed = faulty_keyframe(plan[index], fault, rng)
+    executed = faulty_keyframe(plan[index], fault, rng, sizes)
     before = world.joint_value
     arrived = world.execute(executed)
     return executed, check_subgoal(world, plan, index, arrived, before)
@@ -155,6 +177,7 @@ def run_with_fault(
     fault: KeyframeFault | str,
     rng: np.random.Generator,
     continue_demo: bool = False,
+    sizes: FaultSizes = DEFAULT_SIZES,
 ) -> FaultSample:
     """Loads the task, runs the demonstration up to keyframe ``index``, then that keyframe with a fault.
 
@@ -167,10 +190,11 @@ def run_with_fault(
         IndexError: when the demonstration has no keyframe ``index``.
     """
     plan = replay_demo(world, task, seed, index)
-    executed, check = execute_fault(world, plan, index, fault, rng)
+    executed, check = execute_fault(world, plan, index, fault, rng, sizes)
     rest = finish_demo(world, plan, index + 1) if continue_demo else None
     return FaultSample(task, seed, index, KeyframeFault(fault), executed, plan[index], check, rest)
 
 
-__all__ = ["POSITION_OFFSET", "ROTATION_OFFSET", "FaultSample", "KeyframeFault", "execute_fault",
-           "faulty_keyframe", "finish_demo", "replay_demo", "run_with_fault"]  # fmt: skip
+__all__ = ["DEFAULT_SIZES", "POSITION_OFFSET", "ROTATION_OFFSET", "FaultSample", "FaultSizes",
+           "KeyframeFault", "execute_fault", "faulty_keyframe", "finish_demo", "replay_demo",
+           "run_with_fault"]  # fmt: skip
