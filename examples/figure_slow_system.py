@@ -94,6 +94,7 @@ def detection_accuracy(
     ds = open_dataset(repo_id, root=root, depth_output_unit="m")
     seen_failures: set[int] = set()
     causes = prompts.answered_causes(policy.config.with_gripper)
+    corrections = KeyframeCorrections() if policy.config.with_gripper else None
     p_yes: dict[str, list[float]] = {c.word: [] for c in (FailureCause.NONE, *causes)}
     cause_right = Counter()
     cause_n = Counter()
@@ -119,12 +120,59 @@ def detection_accuracy(
                 cause_n[key] += 1
                 cause_right[key] += int(answer is truth)
                 confusion[key, answer.word] += 1
+                if corrections is not None and fid >= 0:
+                    corrections.add(key, policy.slow_system, obs, answer, item[keys.ACTION].numpy())
     out = detection_figures(p_yes, policy.config.slow.detect_threshold if threshold is None else threshold)
     out["cause"] = {k: round(cause_right[k] / n, 3) for k, n in cause_n.items()}
     out["cause_n"] = dict(cause_n)
     words = [c.word for c in causes]
     out["cause_confusion"] = {t: {a: confusion[t, a] for a in words} for t in words if cause_n[t]}
+    if corrections is not None:
+        out["correction"] = corrections.figures()
     return out
+
+
+class KeyframeCorrections:
+    """How far the model's corrected keyframes land from the demonstrator's, beside the failed keyframes.
+
+    Asked once per held-out lost failure with the cause the model answered (as in the closed loop), on the
+    views before and after the failed keyframe.
+    """
+
+    def __init__(self) -> None:
+        self.failed: dict[str, list[float]] = {}
+        self.corrected: dict[str, list[float]] = {}
+        self.gripper_right: dict[str, list[bool]] = {}
+
+    def add(self, key: str, system: Any, obs: Any, cause: FailureCause, target: Any) -> None:
+        """Corrects the failure ``obs`` holds (true cause ``key``); ``target`` is the raw 10-float action."""
+        import numpy as np
+
+        action = system.correct_keyframe(obs, obs.executed_pose, cause)
+        point = obs.normalizer.unnormalize(np.asarray(action[: len(obs.executed_pose)]))[:3]
+        self.failed.setdefault(key, []).append(float(np.linalg.norm(obs.executed_pose[:3] - target[:3])))
+        self.corrected.setdefault(key, []).append(float(np.linalg.norm(point - target[:3])))
+        self.gripper_right.setdefault(key, []).append(bool(action[-1] > 0) == bool(target[-1] > 0.5))
+
+    def figures(self) -> dict[str, dict[str, float]]:
+        """Per true cause: failures, median point errors (cm), share closer, gripper right.
+
+        ``failed_cm_median`` / ``corrected_cm_median``: how far the failed and the corrected keyframes' points
+        are from the demonstrator's; ``closer``: the share of corrections nearer than the failed keyframe.
+        """
+        import numpy as np
+
+        out = {}
+        for key, failed in self.failed.items():
+            corrected = self.corrected[key]
+            out[key] = {
+                "n": len(failed),
+                "failed_cm_median": round(100 * float(np.median(failed)), 1),
+                "corrected_cm_median": round(100 * float(np.median(corrected)), 1),
+                "closer": round(float(np.mean(np.array(corrected) < np.array(failed))), 3),
+                "gripper_right": round(float(np.mean(self.gripper_right[key])), 3),
+            }
+        return out
 
 
 def success_by_corrections(env_log: Path, counts: tuple[int, ...] = CORRECTION_COUNTS) -> dict[int, float]:
@@ -189,6 +237,8 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
             print(f"  threshold {t}: {acc}")
         print("held-out cause accuracy:", held["cause"])
         print("cause confusion (true -> answered):", held["cause_confusion"])
+        if "correction" in held:
+            print("keyframe corrections vs the failed keyframes (cm, by true cause):", held["correction"])
         if args.detection_only:
             if args.output_json:
                 args.output_json.write_text(json.dumps(results, indent=2))

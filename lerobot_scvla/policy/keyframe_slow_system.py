@@ -6,8 +6,9 @@ So after every keyframe the policy asks its own model, on the view before the ke
 the keyframe it sent, whether **the task can still be finished from here** (detection, trained on
 ``scvla-build-keyframe-faults``' labels). On "yes" the fast system predicts the next keyframe from the view
 now. On "no" it asks the cause (position, rotation or the gripper) and the correction prompt (the failed
-keyframe and its cause, on the view before it) for the corrected keyframe, which is sent instead: the fault
-dataset's answer is the demonstrator's keyframe, valid from wherever the failed one left the part.
+keyframe and its cause, on the views before and after it: where the gripper and the part are now) for the
+corrected keyframe, which is sent instead: the fault dataset's answer is the demonstrator's keyframe, valid
+from wherever the failed one left the part.
 
 Each correction spends one keyframe of the episode's budget (the env's ``keyframe.max``: the demonstrator's
 count + 3). ``--policy.slow.max_corrections`` caps the corrections per episode; with ``0`` the policy is the

@@ -259,7 +259,7 @@ class SCVLAPolicy(PreTrainedPolicy):
             prompts.END_STATE_IMAGE: self.config.end_state_key,
         }
         out = []
-        for role in prompts.FAMILY_IMAGES[family]:
+        for role in prompts.family_image_roles(family, self.config.with_gripper):
             img = batch.get(image_keys[role])
             if not isinstance(img, Tensor):
                 return None

@@ -148,14 +148,14 @@ class SlowObservation:
     oracle_success: bool | None = None
     oracle_cause: FailureCause | None = None
 
-    def family_images(self, family: str) -> list[tuple[str, torch.Tensor]]:
-        """The images ``family`` sees (:data:`lerobot_scvla.policy.text.prompts.FAMILY_IMAGES`).
+    def family_images(self, family: str, keyframes: bool = False) -> list[tuple[str, torch.Tensor]]:
+        """The images ``family`` sees (:func:`lerobot_scvla.policy.text.prompts.family_image_roles`).
 
         Raises:
             KeyError: naming a missing image.
         """
         out = []
-        for role in prompts.FAMILY_IMAGES[family]:
+        for role in prompts.family_image_roles(family, keyframes):
             if role not in self.images:
                 raise KeyError(f"The {family} prompt needs the {role} image; the observation lacks it.")
             out.append((role, self.images[role]))
@@ -303,7 +303,7 @@ class ModelSlowSystem(SelfCorrection):
         self.expert = expert
 
     def _ask(self, family: str, text: str, obs: SlowObservation) -> DecodeResult:
-        result = self.model.ask(family, text, obs.family_images(family))
+        result = self.model.ask(family, text, obs.family_images(family, self.settings.keyframes))
         self.trace.prompts[family] = text
         self.trace.answers[family] = result.text
         return result

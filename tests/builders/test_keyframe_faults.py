@@ -179,6 +179,7 @@ def test_scvla_trains_on_the_faults_and_checks_every_keyframe_in_lerobot_eval(fa
     ckpt = train_dir / "checkpoints" / "last" / "pretrained_model"
     saved = json.loads((ckpt / "config.json").read_text())
     assert saved["output_features"]["action"]["shape"] == [10]
+    _check_held_out_corrections(ckpt, fault_dataset)
     log = tmp_path / "rollout.jsonl"
     evaluate = [
         venv_command("lerobot-eval"), f"--policy.path={ckpt}", "--policy.device=cpu",
@@ -196,3 +197,25 @@ def test_scvla_trains_on_the_faults_and_checks_every_keyframe_in_lerobot_eval(fa
     assert sum(r.system == "slow" for r in records) <= 1  # ... and at most one is corrected
     info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
     assert info["per_group"]["take_usb_out"]["n_episodes"] == 1
+
+
+def _check_held_out_corrections(ckpt, root):
+    """figure_slow_system's held-out figures of a keyframe checkpoint: one correction per lost failure."""
+    from lerobot_scvla.video_decoding import open_dataset
+    from tests.conftest import load_example
+
+    held = load_example("figure_slow_system").detection_accuracy(ckpt, root, REPO, limit=100_000)
+    ds = open_dataset(REPO, root=root)
+    failed: dict[str, dict[int, float]] = {}
+    for i in range(len(ds)):
+        item = ds[i]
+        if int(item[keys.FAILURE_ID]) >= 0:
+            cause = FailureCause(int(item[keys.ATTEMPT_CAUSE])).word
+            gap = np.linalg.norm(item[keys.ATTEMPT_POSE][:3].numpy() - item[keys.ACTION][:3].numpy())
+            failed.setdefault(cause, {})[int(item[keys.FAILURE_ID])] = float(gap)
+    assert failed and set(held["correction"]) == set(failed)
+    for cause, gaps in failed.items():
+        row = held["correction"][cause]
+        assert row["n"] == len(gaps) == held["cause_n"][cause]
+        assert row["failed_cm_median"] == round(100 * float(np.median(list(gaps.values()))), 1)
+        assert row["corrected_cm_median"] >= 0 and 0 <= row["closer"] <= 1 and 0 <= row["gripper_right"] <= 1

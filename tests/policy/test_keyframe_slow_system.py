@@ -49,7 +49,7 @@ def test_a_rejected_keyframe_gets_its_cause_and_the_models_own_corrected_keyfram
     assert (d, c, k) == (prompts.DETECT, prompts.CAUSE, prompts.CORRECT)
     assert "Can the robot still unplug the charger from here?" in detect_text
     assert "or the gripper?" in cause_text and "because of a gripper error" in correct_text
-    assert d_images == ["front", "end_state"] and k_images == ["front"]  # the view before the keyframe
+    assert d_images == ["front", "end_state"] and k_images == ["front", "end_state"]  # before and after it
 
 
 def test_a_keyframe_on_track_leaves_the_next_one_to_the_fast_system_and_the_budget_caps_corrections():

@@ -44,6 +44,11 @@ def test_each_family_sees_only_its_inputs():
     assert prompts.FAMILY_IMAGES[prompts.FAST] == ("front",)
     assert prompts.FAMILY_IMAGES[prompts.CORRECT] == ("front",)
     assert set(prompts.FAMILY_IMAGES[prompts.DETECT]) == {"front", "end_state"}
+    # keyframe tasks restore nothing: the correction also sees where the failed keyframe left things
+    assert prompts.family_image_roles(prompts.CORRECT, keyframes=True) == ("front", "end_state")
+    assert prompts.family_image_roles(prompts.CORRECT) == ("front",)
+    for family in (prompts.FAST, prompts.DETECT, prompts.CAUSE):
+        assert prompts.family_image_roles(family, True) == prompts.family_image_roles(family)
 
 
 def test_prompts_render_from_numbers_and_quote_bins_like_answers():

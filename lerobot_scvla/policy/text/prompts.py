@@ -10,7 +10,7 @@ Four prompt families share one model; each sees only its own inputs (function ar
 * ``cause`` — the same inputs as ``detect``, asked after a failure. Answer: ``position`` / ``rotation`` /
   ``both`` (``other`` is kept in the data but is not a class the model answers).
 * ``correct`` — the task, the front image, the failed pose, the cause and one expert candidate. Answer:
-  a pose.
+  a pose. On keyframe tasks it also sees the end state (:func:`family_image_roles`).
 
 Poses are quoted as bins (``pose_text.quantize`` of values normalized with the *action* statistics), so a
 number means the same in a prompt and in an answer. Answers are slot values of an
@@ -44,7 +44,21 @@ FAMILY_IMAGES: dict[str, tuple[str, ...]] = {
     CAUSE: (FRONT_IMAGE, END_STATE_IMAGE),
     CORRECT: (FRONT_IMAGE,),
 }
-"""Which images each family sees: the fast and correction prompts never see the end state."""
+"""Which images each family sees on the articulated tasks: the fast and correction prompts never see the end
+state (the scene is restored before the next attempt: the front image is what the corrected pose runs on)."""
+
+KEYFRAME_FAMILY_IMAGES: dict[str, tuple[str, ...]] = {
+    **FAMILY_IMAGES,
+    CORRECT: (FRONT_IMAGE, END_STATE_IMAGE),
+}
+"""Keyframe tasks: nothing is restored after a keyframe, so the correction also sees the view after the failed
+keyframe (where the gripper and the part are now: the corrected keyframe runs from there)."""
+
+
+def family_image_roles(family: str, keyframes: bool = False) -> tuple[str, ...]:
+    """The images ``family`` sees, in order (:data:`KEYFRAME_FAMILY_IMAGES` on keyframe tasks)."""
+    return (KEYFRAME_FAMILY_IMAGES if keyframes else FAMILY_IMAGES)[family]
+
 
 FAST_TEMPLATE = "Predict the contact point and orientation for {task}."
 EXECUTED_TEMPLATE = "The robot executed the pose where the {pose}."
@@ -295,6 +309,8 @@ __all__ = [
     "FAMILIES",
     "FAMILY_GRAMMARS",
     "FAMILY_IMAGES",
+    "KEYFRAME_FAMILY_IMAGES",
+    "family_image_roles",
     "FAST",
     "KEYFRAME_CAUSES",
     "KEYFRAME_CAUSE_GRAMMAR",
