@@ -102,13 +102,16 @@ def train(
     return checkpoint, seconds
 
 
-def evaluate(name: str, policy: list[str], out: Path, trials: int, image_size: int, seed: int) -> RunResult:
-    """``lerobot-eval`` of one row on every task's test scenes; its outcomes per task and episode."""
+def evaluate(
+    name: str, policy: list[str], out: Path, trials: int, image_size: int, seed: int, split: str = "test"
+) -> RunResult:
+    """``lerobot-eval`` of one row on every task's ``split`` scenes; its outcomes per task and episode."""
     eval_dir = out / f"eval_{name}"
     cmd = [
         lerobot_eval_executable(), *policy, "--policy.device=cpu", "--env.type=sapien_keyframes",
-        "--env.task=all", "--env.split=test", f"--env.image_size={image_size}", f"--eval.n_episodes={trials}",
-        "--eval.batch_size=2", "--eval.use_async_envs=false", f"--seed={seed}", f"--output_dir={eval_dir}",
+        "--env.task=all", f"--env.split={split}", f"--env.image_size={image_size}",
+        f"--eval.n_episodes={trials}", "--eval.batch_size=2", "--eval.use_async_envs=false", f"--seed={seed}",
+        f"--output_dir={eval_dir}",
     ]  # fmt: skip
     seconds = _run(cmd, out / f"eval_{name}.log")
     info = json.loads((eval_dir / "eval_info.json").read_text())
@@ -198,6 +201,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--max_corrections", type=int, default=3, help="the Fast + Slow row's, per episode")
     parser.add_argument("--reuse_checkpoints", action="store_true", help="rerun: keep trained checkpoints")
     parser.add_argument("--scvla_arg", action="append", default=[], help="a lerobot-train flag for SC-VLA")
+    parser.add_argument("--fit_check", action="store_true",
+                        help="also SC-VLA Fast on the first --trials training scenes (figures)")  # fmt: skip
     parser.add_argument(
         "--position_offset",
         type=_offset_range,
@@ -241,6 +246,14 @@ def main(argv: list[str] | None = None) -> int:
     fast_args += ["--policy.slow.max_corrections=0"] if args.slow else []
     fast = evaluate("scvla_fast", fast_args, out, args.trials, args.image_size, args.seed)
     fast.figures = rollout_figures(fast_log, fast.n_episodes, args.image_size)
+    if args.fit_check:  # the same policy on the first training scenes: does it fit what it trained on?
+        fit_log = out / "scvla_fast_train_scenes_rollout.jsonl"
+        fit_log.unlink(missing_ok=True)
+        fit_args = [*fast_args[:1], f"--policy.rollout_log={fit_log}", *fast_args[2:]]
+        fit = evaluate("scvla_fast_train_scenes", fit_args, out, args.trials, args.image_size, 0, "train")
+        fit_figures = rollout_figures(fit_log, fit.n_episodes, args.image_size)
+        fast.figures["training_scenes"] = {"success": fit.success, "per_category": fit.per_category,
+                                           **fit_figures}  # fmt: skip
     rows = [
         (evaluate("act", [f"--policy.path={act}"], out, args.trials, args.image_size, args.seed),
          {"policy": "LeRobot ACT (ResNet-18 from scratch), image + state", "budget": budget}),
