@@ -131,7 +131,9 @@ def rollout_figures(log: Path, n_episodes: int, image_size: int, threshold: floa
 
     Keyframes, detections and corrections per episode, and per task: how far the sent keyframes' points were
     from the demonstrator's keyframe of the same index (cm, median; privileged, read after the run), the
-    share of checked keyframes detection rejected, and the corrections sent.
+    share of checked keyframes detection rejected, and the corrections sent; for each episode's first
+    correction (``first_correction``), how far the rejected keyframe and the correction sent in its place were
+    from the demonstrator's keyframe the rejected one stood for.
     """
     import numpy as np
 
@@ -161,12 +163,44 @@ def rollout_figures(log: Path, n_episodes: int, image_size: int, threshold: floa
             "rejected": round(sum(p < threshold for p in p_yes) / len(p_yes), 3) if p_yes else 0.0,
             "corrections": sum(r.system == "slow" for r in mine),
         }
+        pairs = _first_corrections(mine, plans)
+        if pairs:
+            rejected, corrected = np.array(pairs).T
+            per_task[task]["first_correction"] = {
+                "n": len(pairs),
+                "rejected_cm_median": round(100 * float(np.median(rejected)), 1),
+                "corrected_cm_median": round(100 * float(np.median(corrected)), 1),
+                "closer": round(float(np.mean(corrected < rejected)), 3),
+            }
     return {
         "keyframes_per_episode": round(len(records) / n_episodes, 3),
         "detections_per_episode": round(sum(DETECT_SCORE in r.scores for r in records) / n_episodes, 3),
         "corrections_per_episode": round(sum(r.system == "slow" for r in records) / n_episodes, 3),
         "per_task": per_task,
     }
+
+
+def _first_corrections(records: list, plans: dict) -> list[tuple[float, float]]:
+    """The first correction of each episode: its rejected keyframe's and its own distance (m) to the target.
+
+    The target is the demonstrator's keyframe the rejected one stood for (before an episode's first
+    correction, a keyframe's index is its index in the demonstration).
+    """
+    import numpy as np
+
+    by_key = {(r.scene_index, r.attempt): r for r in records}
+    first: dict[int, object] = {}
+    for r in sorted(records, key=lambda r: (r.scene_index, r.attempt)):
+        if r.system == "slow":
+            first.setdefault(r.scene_index, r)
+    pairs = []
+    for seed, r in first.items():
+        rejected = by_key.get((seed, r.attempt - 1))
+        if rejected is None or r.attempt - 1 >= len(plans[seed]):
+            continue
+        target = plans[seed][r.attempt - 1][:3]
+        pairs.append(tuple(float(np.linalg.norm(np.asarray(x.pose[:3]) - target)) for x in (rejected, r)))
+    return pairs
 
 
 def held_out_detection(

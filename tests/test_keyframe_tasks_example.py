@@ -32,4 +32,9 @@ def test_rollout_figures_measure_keyframes_against_the_demonstrator_and_count_re
     row = figures["per_task"][task]
     assert row["keyframe_error_cm_median"] == 2.0  # median of 0, 4 and 2 cm
     assert row["rejected"] == 0.5 and row["corrections"] == 1
+    # the correction at keyframe 2 stands in for the rejected keyframe 1 (4 cm off the demonstrator's)
+    corrected = np.linalg.norm(plan[2][:3] + [0.02, 0, 0] - plan[1][:3])
+    assert row["first_correction"] == {"n": 1, "rejected_cm_median": 4.0,
+                                       "corrected_cm_median": round(100 * corrected, 1),
+                                       "closer": float(corrected < 0.04)}  # fmt: skip
     assert set(figures["per_task"]) == {task}
