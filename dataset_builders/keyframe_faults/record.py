@@ -88,6 +88,7 @@ def fault_features(image_size: int) -> dict[str, dict[str, Any]]:
         keys.OBS_STATE: {"dtype": "float32", "shape": (len(STATE_NAMES),), "names": STATE_NAMES},
         keys.ACTION: {"dtype": "float32", "shape": (KEYFRAME_ACTION_DIM,), "names": ACTION_NAMES},
         KEYFRAME_EXECUTED: {"dtype": "float32", "shape": (KEYFRAME_ACTION_DIM,), "names": ACTION_NAMES},
+        keys.ATTEMPT_GRIPPER: {"dtype": "float32", "shape": (1,), "names": ["gripper_open"]},
         **{
             name: dict(one)
             for name in (
@@ -165,6 +166,7 @@ def _frame(
         keys.ACTION: encode_keyframe(plan[index], pose_frame, ext),
         KEYFRAME_EXECUTED: executed_action,
         keys.ATTEMPT_POSE: executed_action[:POSE_DIM].copy(),
+        keys.ATTEMPT_GRIPPER: executed_action[POSE_DIM:].copy(),
         keys.ATTEMPT_SUCCESS: _scalar(done),
         keys.ATTEMPT_CAUSE: _scalar(cause.value),
         KEYFRAME_INDEX: _scalar(index),

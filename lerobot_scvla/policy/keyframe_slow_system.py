@@ -58,6 +58,7 @@ class KeyframeMemory:
             raise ValueError("No keyframe has been sent in this episode yet; there is nothing to check.")
         obs.images = {prompts.FRONT_IMAGE: self.front, prompts.END_STATE_IMAGE: front}
         obs.executed_pose = obs.normalizer.unnormalize(self.action[:POSE_DIM])
+        obs.executed_gripper_open = bool(self.action[POSE_DIM] > 0) if len(self.action) > POSE_DIM else None
         return obs
 
 
@@ -105,7 +106,8 @@ class KeyframeSlowSystem(ModelSlowSystem):
         """
         if cause not in prompts.KEYFRAME_CAUSES:
             cause = FailureCause.POSITION
-        text = prompts.render_keyframe_correct_prompt(obs.task, obs.normalizer.bins(failed_pose), cause)
+        bins = obs.normalizer.bins(failed_pose)
+        text = prompts.render_keyframe_correct_prompt(obs.task, bins, cause, self.settings.gripper(obs))
         result = self._ask(prompts.CORRECT, text, obs)
         if not result.parsed:
             return np.append(obs.normalizer.normalize(failed_pose), 1.0)

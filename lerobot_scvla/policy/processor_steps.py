@@ -325,6 +325,10 @@ class PromptStep(SameFeaturesStep):
         slow_inputs = attempt_bins is not None and isinstance(obs.get(self.end_state_key), torch.Tensor)
         success = _flat_int(obs.get(keys.ATTEMPT_SUCCESS), batch)
         cause = _flat_int(obs.get(keys.ATTEMPT_CAUSE), batch)
+        gripper = obs.get(keys.ATTEMPT_GRIPPER) if keyframe else None
+        gripper_open = (
+            (gripper.reshape(batch, -1)[:, 0] > 0.5).tolist() if isinstance(gripper, torch.Tensor) else None
+        )
         cand_bins, cand_index, cand_valid = self._candidates(obs, comp, action, batch)
 
         rendered: list[dict[str, dict[str, Any]]] = []
@@ -337,21 +341,24 @@ class PromptStep(SameFeaturesStep):
                 }
             }
             if slow_inputs:
+                quoted = gripper_open[i] if gripper_open is not None else None
                 labelled = success is not None
                 failed = labelled and success[i] == 0
                 frame_cause = FailureCause(cause[i]) if cause is not None and failed else None
                 answerable = frame_cause in causes
                 families[prompts.DETECT] = {
-                    "text": prompts.render_detect_prompt(task, attempt_bins[i], keyframe),
+                    "text": prompts.render_detect_prompt(task, attempt_bins[i], keyframe, quoted),
                     "answer": prompts.detect_answer(success[i] == 1) if labelled else None,
                 }
                 families[prompts.CAUSE] = {
-                    "text": prompts.render_cause_prompt(task, attempt_bins[i], keyframe),
+                    "text": prompts.render_cause_prompt(task, attempt_bins[i], keyframe, quoted),
                     "answer": prompts.cause_answer(frame_cause, keyframe) if answerable else None,
                 }
                 if keyframe and answerable and action_bins is not None:
                     families[prompts.CORRECT] = {
-                        "text": prompts.render_keyframe_correct_prompt(task, attempt_bins[i], frame_cause),
+                        "text": prompts.render_keyframe_correct_prompt(
+                            task, attempt_bins[i], frame_cause, quoted
+                        ),
                         "answer": prompts.pose_answer(action_bins[i]),
                     }
                 elif answerable and action_bins is not None and cand_bins is not None and cand_valid[i]:

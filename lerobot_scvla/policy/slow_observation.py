@@ -43,6 +43,7 @@ def observation_from_batch(
     extrinsics = batch_row(batch.get(keys.EXTRINSICS), i)
     oracle_success = batch.get(keys.OBS_ORACLE_SUCCESS)
     oracle_cause = batch.get(keys.OBS_ORACLE_CAUSE)
+    gripper = batch_row(batch.get(keys.ATTEMPT_GRIPPER), i)
     return SlowObservation(
         task=task,
         images=images,
@@ -55,6 +56,7 @@ def observation_from_batch(
         scene_index=batch_int(batch.get(keys.OBS_SCENE_INDEX), i, -1),
         oracle_success=None if oracle_success is None else bool(batch_int(oracle_success, i, 0)),
         oracle_cause=None if oracle_cause is None else FailureCause(batch_int(oracle_cause, i, 0)),
+        executed_gripper_open=None if gripper is None else bool(gripper.reshape(-1)[0] > 0.5),
     )
 
 

@@ -34,6 +34,7 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
+from lerobot_scvla import keys
 from lerobot_scvla import pose as pose_lib
 from lerobot_scvla.experts.base import Expert, ExpertFeedback
 from lerobot_scvla.policy.configuration_blocks import FAST_RESAMPLE, FAST_THEN_EXPERTS, SLOW_SYSTEMS
@@ -63,6 +64,8 @@ class SlowSettings:
         resample_temperature: the fast prompt's sampling temperature of ``fast_resample``.
         keyframes: the keyframe prompts (a 7-DoF action): detection asks whether the task can still
             finish, the cause may be the gripper (:mod:`lerobot_scvla.policy.keyframe_slow_system`).
+        quote_gripper: the keyframe prompts quote the executed keyframe's gripper command (a checkpoint
+            trained on ``observation.attempt.gripper``; older keyframe checkpoints were not).
     """
 
     max_corrections: int = 3
@@ -72,6 +75,7 @@ class SlowSettings:
     constrained_decoding: bool = True
     resample_temperature: float = 1.0
     keyframes: bool = False
+    quote_gripper: bool = False
 
     @classmethod
     def from_config(cls, config: SCVLAConfig) -> SlowSettings:
@@ -84,7 +88,12 @@ class SlowSettings:
             constrained_decoding=config.ablations.constrained_decoding,
             resample_temperature=config.ablations.resample_temperature,
             keyframes=config.with_gripper,
+            quote_gripper=config.with_gripper and keys.ATTEMPT_GRIPPER in config.input_features,
         )
+
+    def gripper(self, obs: SlowObservation) -> bool | None:
+        """The executed gripper command to quote in ``obs``'s prompts (``None``: not quoted)."""
+        return obs.executed_gripper_open if self.quote_gripper else None
 
 
 def pose_from_answer(result: DecodeResult, dim: int = 9) -> NDArray[np.float64]:
@@ -134,6 +143,7 @@ class SlowObservation:
         scene_index: the env's scene index (``-1`` if unknown).
         oracle_success: the env's label, only under ``--env.oracle_labels``.
         oracle_cause: the env's label, only under ``--env.oracle_labels``.
+        executed_gripper_open: the executed keyframe's gripper command (keyframe tasks), or ``None``.
     """
 
     task: str
@@ -147,6 +157,7 @@ class SlowObservation:
     scene_index: int = -1
     oracle_success: bool | None = None
     oracle_cause: FailureCause | None = None
+    executed_gripper_open: bool | None = None
 
     def family_images(self, family: str, keyframes: bool = False) -> list[tuple[str, torch.Tensor]]:
         """The images ``family`` sees (:func:`lerobot_scvla.policy.text.prompts.family_image_roles`).
@@ -314,7 +325,9 @@ class ModelSlowSystem(SelfCorrection):
         Recorded in the trace's scores as ``detect.p_yes``; an unparsable free answer counts as 0.
         """
         bins = obs.normalizer.bins(executed_pose)
-        text = prompts.render_detect_prompt(obs.task, bins, self.settings.keyframes)
+        text = prompts.render_detect_prompt(
+            obs.task, bins, self.settings.keyframes, self.settings.gripper(obs)
+        )
         result = self._ask(prompts.DETECT, text, obs)
         if not result.parsed:
             p_yes = 0.0
@@ -331,7 +344,9 @@ class ModelSlowSystem(SelfCorrection):
     @override
     def cause(self, obs: SlowObservation, executed_pose: NDArray[np.float64]) -> FailureCause:
         bins = obs.normalizer.bins(executed_pose)
-        text = prompts.render_cause_prompt(obs.task, bins, self.settings.keyframes)
+        text = prompts.render_cause_prompt(
+            obs.task, bins, self.settings.keyframes, self.settings.gripper(obs)
+        )
         result = self._ask(prompts.CAUSE, text, obs)
         if not result.parsed:  # every expert (articulated tasks), or the most common keyframe fault
             return FailureCause.POSITION if self.settings.keyframes else FailureCause.BOTH

@@ -117,6 +117,7 @@ def test_frames_hold_the_demonstrator_the_fault_and_the_simulators_verdict(fault
         rest = int(f["keyframe.rest_succeeds"])
         # the slow system's label, in the schema's columns: done = the task still finishes uncorrected
         np.testing.assert_allclose(f[keys.ATTEMPT_POSE].numpy(), executed[:9], atol=1e-6)
+        assert float(f[keys.ATTEMPT_GRIPPER]) == executed[9]  # the gripper command the prompts quote
         assert int(f[keys.ATTEMPT_SUCCESS]) == rest
         assert int(f[keys.ATTEMPT_CAUSE]) == (FailureCause.NONE if rest else fault_code)
         if fault_code == FailureCause.NONE:

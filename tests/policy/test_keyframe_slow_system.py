@@ -63,6 +63,33 @@ def test_a_keyframe_on_track_leaves_the_next_one_to_the_fast_system_and_the_budg
     assert capped.after_keyframe(_obs(), memory).action is None and not model.asked  # nothing asked
 
 
+def test_prompts_quote_the_gripper_command_sent_when_the_checkpoint_was_trained_with_it():
+    memory = KeyframeMemory(front=torch.zeros(3, 8, 8), action=np.append(np.zeros(9), -1.0))  # sent closed
+    for quote in (True, False):
+        model = _Family(detect="no", cause="position")
+        system = _system(model, quote_gripper=quote)
+        system.begin()
+        obs = memory.observed(_obs(), torch.ones(3, 8, 8))
+        assert obs.executed_gripper_open is False
+        system.after_keyframe(obs, KeyframeMemory())
+        texts = [text for _, text, _ in model.asked]
+        assert len(texts) == 3 and all(("and the gripper is closed" in t) is quote for t in texts)
+
+
+def test_the_settings_quote_the_gripper_only_for_a_checkpoint_trained_on_it():
+    from lerobot.configs.types import FeatureType, PolicyFeature
+
+    from lerobot_scvla import keys
+    from tests.policy.conftest import small_config
+
+    cfg = small_config(gripper_action=True)
+    cfg.input_features = {cfg.front_key: PolicyFeature(type=FeatureType.VISUAL, shape=(3, 32, 32))}
+    cfg.output_features = {"action": PolicyFeature(type=FeatureType.ACTION, shape=(10,))}
+    assert not SlowSettings.from_config(cfg).quote_gripper  # an older keyframe checkpoint
+    cfg.input_features[keys.ATTEMPT_GRIPPER] = PolicyFeature(type=FeatureType.STATE, shape=(1,))
+    assert SlowSettings.from_config(cfg).quote_gripper
+
+
 def test_an_unanswered_cause_is_corrected_as_a_position_error():
     model = _Family(detect="no", cause="both")
     system = _system(model)
@@ -163,6 +190,13 @@ def test_the_keyframe_fault_frame_renders_detection_cause_and_correction():
     assert gripper[prompts.CORRECT]["answer"][-1] == "closed"  # the demonstrator's keyframe, 7-DoF
     assert "because of a gripper error" in gripper[prompts.CORRECT]["text"]
     assert position[prompts.CAUSE]["answer"] == ["position"]
+    assert all("gripper is" not in r[f]["text"] for r in rendered for f in r)  # no gripper column: unquoted
+    obs = transition[TransitionKey.OBSERVATION]
+    obs[keys.ATTEMPT_GRIPPER] = torch.tensor([[1.0], [1.0], [0.0]])  # sent: open, open (missed), closed
+    done, gripper, position = PromptStep()(transition)[TransitionKey.COMPLEMENTARY_DATA][PROMPTS]
+    assert "and the gripper is open. Can the robot" in done[prompts.DETECT]["text"]
+    assert "and the gripper is open. It put the task off track" in gripper[prompts.CAUSE]["text"]
+    assert "and the gripper is closed put the task off track" in position[prompts.CORRECT]["text"]
 
 
 def test_the_rollout_log_names_a_keyframe_records_task_and_seed(tmp_path):

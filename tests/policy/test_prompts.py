@@ -36,11 +36,12 @@ def test_each_family_sees_only_its_inputs():
         }.items()
     }
     assert params[prompts.FAST] == ["task"]
-    assert params[prompts.DETECT] == ["task", "executed_bins", "keyframe"]  # keyframe: which question
-    assert params[prompts.CAUSE] == ["task", "executed_bins", "keyframe"]
+    # keyframe: which question; gripper_open: the keyframe's gripper command the policy sent
+    assert params[prompts.DETECT] == ["task", "executed_bins", "keyframe", "gripper_open"]
+    assert params[prompts.CAUSE] == ["task", "executed_bins", "keyframe", "gripper_open"]
     assert params[prompts.CORRECT] == ["task", "failed_bins", "cause", "candidate_bins"]
     keyframe_correct = list(inspect.signature(prompts.render_keyframe_correct_prompt).parameters)
-    assert keyframe_correct == ["task", "failed_bins", "cause"]
+    assert keyframe_correct == ["task", "failed_bins", "cause", "gripper_open"]
     assert prompts.FAMILY_IMAGES[prompts.FAST] == ("front",)
     assert prompts.FAMILY_IMAGES[prompts.CORRECT] == ("front",)
     assert set(prompts.FAMILY_IMAGES[prompts.DETECT]) == {"front", "end_state"}
@@ -99,3 +100,19 @@ def test_keyframe_prompts_ask_whether_the_task_can_still_finish_and_take_the_gri
     grammars = prompts.family_grammars(with_gripper=True)
     assert grammars[prompts.CAUSE].slots[0].options == ("position", "rotation", "gripper")
     assert prompts.family_grammars()[prompts.CAUSE].slots[0].options == ("position", "rotation", "both")
+
+
+def test_keyframe_prompts_quote_the_executed_gripper_command_in_the_answers_words():
+    bins = pose_text.quantize(np.linspace(-1, 1, 9))
+    closed = prompts.render_cause_prompt("unplug the charger", bins, keyframe=True, gripper_open=False)
+    assert "and the gripper is closed. It put the task off track." in closed
+    opened = prompts.render_detect_prompt("unplug the charger", bins, keyframe=True, gripper_open=True)
+    assert "and the gripper is open. Can the robot" in opened
+    correct = prompts.render_keyframe_correct_prompt(
+        "unplug the charger", bins, "position", gripper_open=False
+    )
+    assert "and the gripper is closed put the task off track because of a position error" in correct
+    # the quoted keyframe reads like the 7-DoF answer; without the command the prompt is as before
+    answer = pose_text.POSE_GRIPPER_ANSWER_GRAMMAR.render([*map(str, bins), "closed"])
+    assert answer.removeprefix("The ").removesuffix(".") in closed
+    assert "gripper is" not in prompts.render_cause_prompt("unplug the charger", bins, keyframe=True)

@@ -149,9 +149,17 @@ def decode_pose(text: str) -> NDArray[np.float64]:
     return dequantize(parse_pose_answer(text))
 
 
-def render_pose_phrase(bins: Sequence[int] | NDArray[np.int64]) -> str:
-    """A pose quoted inside a prompt, in the answer's own words (without the final full stop)."""
-    return render_pose_answer(bins).removeprefix("The ").removesuffix(".")
+def render_pose_phrase(bins: Sequence[int] | NDArray[np.int64], gripper_open: bool | None = None) -> str:
+    """A pose quoted inside a prompt, in the answer's own words (without the final full stop).
+
+    With ``gripper_open`` (a keyframe), the 7-DoF answer's words: ``..., and the gripper is open``.
+    """
+    if gripper_open is None:
+        text = render_pose_answer(bins)
+    else:
+        values = [str(b) for b in _check_bins(bins)]
+        text = POSE_GRIPPER_ANSWER_GRAMMAR.render([*values, GRIPPER_OPEN if gripper_open else GRIPPER_CLOSED])
+    return text.removeprefix("The ").removesuffix(".")
 
 
 __all__ = [

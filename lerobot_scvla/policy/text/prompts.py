@@ -166,9 +166,9 @@ def task_question(task: str) -> str:
     return GENERIC_QUESTION_TEMPLATE.format(task=task)
 
 
-def executed_pose_sentence(bins: Sequence[int] | NDArray[np.int64]) -> str:
-    """The executed pose (the robot state) in words."""
-    return EXECUTED_TEMPLATE.format(pose=pose_text.render_pose_phrase(_bins(bins)))
+def executed_pose_sentence(bins: Sequence[int] | NDArray[np.int64], gripper_open: bool | None = None) -> str:
+    """The executed pose (the robot state) in words; with ``gripper_open``, the keyframe's gripper too."""
+    return EXECUTED_TEMPLATE.format(pose=pose_text.render_pose_phrase(_bins(bins), gripper_open))
 
 
 def render_fast_prompt(task: str) -> str:
@@ -177,23 +177,36 @@ def render_fast_prompt(task: str) -> str:
 
 
 def render_detect_prompt(
-    task: str, executed_bins: Sequence[int] | NDArray[np.int64], keyframe: bool = False
+    task: str,
+    executed_bins: Sequence[int] | NDArray[np.int64],
+    keyframe: bool = False,
+    gripper_open: bool | None = None,
 ) -> str:
     """Failure detection: the executed pose in words and the yes/no question.
 
     The question is the task's (``Is the drawer open?``), or with ``keyframe`` whether the task can still be
-    finished (``Can the robot still close the box from here?``).
+    finished (``Can the robot still close the box from here?``). ``gripper_open`` quotes the executed
+    keyframe's gripper command (keyframe fault datasets with ``observation.attempt.gripper``).
     """
     question = KEYFRAME_QUESTION_TEMPLATE.format(task=_check_task(task)) if keyframe else task_question(task)
-    return DETECT_TEMPLATE.format(executed=executed_pose_sentence(executed_bins), question=question)
+    executed = executed_pose_sentence(executed_bins, gripper_open)
+    return DETECT_TEMPLATE.format(executed=executed, question=question)
 
 
 def render_cause_prompt(
-    task: str, executed_bins: Sequence[int] | NDArray[np.int64], keyframe: bool = False
+    task: str,
+    executed_bins: Sequence[int] | NDArray[np.int64],
+    keyframe: bool = False,
+    gripper_open: bool | None = None,
 ) -> str:
-    """Failure cause: position, rotation or both (with ``keyframe``: position, rotation or the gripper)."""
+    """Failure cause: position, rotation or both (with ``keyframe``: position, rotation or the gripper).
+
+    ``gripper_open`` quotes the executed keyframe's gripper command, as in :func:`render_detect_prompt`.
+    """
     template = KEYFRAME_CAUSE_TEMPLATE if keyframe else CAUSE_TEMPLATE
-    return template.format(executed=executed_pose_sentence(executed_bins), task=_check_task(task))
+    return template.format(
+        executed=executed_pose_sentence(executed_bins, gripper_open), task=_check_task(task)
+    )
 
 
 def answered_causes(keyframe: bool = False) -> tuple[FailureCause, ...]:
@@ -228,11 +241,17 @@ def render_correct_prompt(
 
 
 def render_keyframe_correct_prompt(
-    task: str, failed_bins: Sequence[int] | NDArray[np.int64], cause: FailureCause | int | str
+    task: str,
+    failed_bins: Sequence[int] | NDArray[np.int64],
+    cause: FailureCause | int | str,
+    gripper_open: bool | None = None,
 ) -> str:
-    """A keyframe's correction: the keyframe that put the task off track and its cause -> a new keyframe."""
+    """A keyframe's correction: the keyframe that put the task off track and its cause -> a new keyframe.
+
+    ``gripper_open`` quotes the failed keyframe's gripper command.
+    """
     return KEYFRAME_CORRECT_TEMPLATE.format(
-        failed=pose_text.render_pose_phrase(_bins(failed_bins)),
+        failed=pose_text.render_pose_phrase(_bins(failed_bins), gripper_open),
         cause=CAUSE_PHRASES[_answered_cause(cause, keyframe=True)],
         task=_check_task(task),
     )
