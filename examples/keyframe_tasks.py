@@ -17,8 +17,10 @@ With ``--slow`` SC-VLA trains instead on ``scvla-build-keyframe-faults``' datase
 the faulty ones) and is evaluated twice with the same checkpoint and keyframe budget: **Fast**
 (``--policy.slow.max_corrections=0``) and **Fast + Slow** (the slow system after every keyframe, up to
 ``--max_corrections`` corrections per episode, each spending one of the episode's keyframes). Its held-out
-detection and cause (the fault dataset of the test scenes) go to ``<results_file>`` with ``_detection``
-before the suffix.
+detection, cause and corrections (the fault dataset of the test scenes) go to ``<results_file>`` with
+``_detection`` before the suffix. ``--position_offset=MIN,MAX`` sizes the position faults of both fault
+datasets (m; default 2-5 cm); ``--fit_check`` also runs Fast on the first ``--trials`` training scenes (its
+keyframe error there, in the Fast row's figures: does it fit its own demonstrations?).
 
 Example (what docs/keyframe_tasks.md reports)::
 
