@@ -278,14 +278,14 @@ def main(argv: list[str] | None = None) -> int:
     act, _ = train("act", ACT_ARGS, data, out, args.steps, args.batch_size, reuse=args.reuse_checkpoints)
     fast_log = out / "scvla_fast_rollout.jsonl"
     fast_log.unlink(missing_ok=True)
-    fast_args = [f"--policy.path={scvla}", f"--policy.rollout_log={fast_log}"]
-    fast_args += ["--policy.slow.max_corrections=0"] if args.slow else []
+    fast_only = ["--policy.slow.max_corrections=0"] if args.slow else []
+    fast_args = [f"--policy.path={scvla}", f"--policy.rollout_log={fast_log}", *fast_only]
     fast = evaluate("scvla_fast", fast_args, out, args.trials, args.image_size, args.seed)
     fast.figures = rollout_figures(fast_log, fast.n_episodes, args.image_size)
     if args.fit_check:  # the same policy on the first training scenes: does it fit what it trained on?
         fit_log = out / "scvla_fast_train_scenes_rollout.jsonl"
         fit_log.unlink(missing_ok=True)
-        fit_args = [*fast_args[:1], f"--policy.rollout_log={fit_log}", *fast_args[2:]]
+        fit_args = [f"--policy.path={scvla}", f"--policy.rollout_log={fit_log}", *fast_only]
         fit = evaluate("scvla_fast_train_scenes", fit_args, out, args.trials, args.image_size, 0, "train")
         fit_figures = rollout_figures(fit_log, fit.n_episodes, args.image_size)
         fast.figures["training_scenes"] = {"success": fit.success, "per_category": fit.per_category,
