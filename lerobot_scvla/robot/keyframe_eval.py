@@ -38,6 +38,7 @@ class KeyframeScore:
         forward_deg: angle between the predicted and the recorded forward axis.
         gripper_correct: whether the predicted gripper state is the recorded one (None without one).
         stopped: whether the policy answered the stop pose.
+        task: the frame's task prompt ("" in results files written before it was recorded).
     """
 
     episode_index: int
@@ -47,6 +48,7 @@ class KeyframeScore:
     forward_deg: float
     gripper_correct: bool | None
     stopped: bool
+    task: str = ""
 
 
 def _angle_deg(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
@@ -57,7 +59,11 @@ def _angle_deg(a: NDArray[np.float64], b: NDArray[np.float64]) -> float:
 
 
 def score_keyframe(
-    predicted: NDArray[np.float64], recorded: NDArray[np.float64], episode_index: int, frame_index: int
+    predicted: NDArray[np.float64],
+    recorded: NDArray[np.float64],
+    episode_index: int,
+    frame_index: int,
+    task: str = "",
 ) -> KeyframeScore:
     """The errors of one predicted action against the recorded one (both unnormalized)."""
     predicted = np.asarray(predicted, dtype=np.float64)
@@ -74,6 +80,7 @@ def score_keyframe(
         forward_deg=_angle_deg(predicted[pose_lib.FORWARD], recorded[pose_lib.FORWARD]),
         gripper_correct=gripper,
         stopped=stopped,
+        task=task,
     )
 
 
@@ -112,6 +119,13 @@ class PolicyScores:
             "gripper_accuracy": float(np.mean(grip)) if grip else None,
             "stopped": int(sum(k.stopped for k in self.keyframes)),
         }
+
+    def by_task_and_index(self) -> dict[str, dict[int, list[KeyframeScore]]]:
+        """The keyframes grouped by task, then by their index in the episode (``frame_index``), sorted."""
+        groups: dict[str, dict[int, list[KeyframeScore]]] = {}
+        for k in sorted(self.keyframes, key=lambda k: (k.task, k.frame_index)):
+            groups.setdefault(k.task, {}).setdefault(k.frame_index, []).append(k)
+        return groups
 
     def to_json(self) -> dict[str, Any]:
         """The row with its per-keyframe scores."""
@@ -184,7 +198,8 @@ def evaluate_policy(
             predicted = action.reshape(-1).detach().cpu().numpy().astype(np.float64)
             recorded = item[keys.ACTION].numpy().astype(np.float64)
             frame = int(item.get("keyframe.frame_index", item["frame_index"]))
-            scores.append(score_keyframe(predicted, recorded, episode, frame))
+            prompt = task if task is not None else str(item.get("task", ""))
+            scores.append(score_keyframe(predicted, recorded, episode, frame, prompt))
     dim = int(policy.config.output_features[keys.ACTION].shape[0])
     return PolicyScores(name, str(policy_path), str(policy.config.type), dim, scores)
 
@@ -202,13 +217,14 @@ def mean_pose_scores(dataset: Any, train_episodes: list[int], episodes: list[int
     for i in episode_rows(dataset, episodes):
         item = dataset[i]
         frame = int(item.get("keyframe.frame_index", item["frame_index"]))
-        test.append((int(item["episode_index"]), frame, item[keys.ACTION].numpy().astype(np.float64)))
+        task = str(item.get("task", ""))
+        test.append((int(item["episode_index"]), frame, task, item[keys.ACTION].numpy().astype(np.float64)))
     if not train:
         raise ValueError(f"No keyframe of the training episodes {train_episodes} is in the dataset.")
     mean = np.mean(train, axis=0)
     if len(mean) > pose_lib.POSE_DIM:
         mean[pose_lib.POSE_DIM] = float(mean[pose_lib.POSE_DIM] > 0.5)
-    scores = [score_keyframe(mean, action, ep, frame) for ep, frame, action in test]
+    scores = [score_keyframe(mean, action, ep, frame, task) for ep, frame, task, action in test]
     return PolicyScores("Mean training keyframe (reference)", "", "mean", len(mean), scores)
 
 
@@ -230,6 +246,39 @@ def format_table(rows: list[PolicyScores]) -> str:
             f"{fmt(s['position_cm_median'], '.1f')} | {fmt(s['up_deg_mean'], '.1f')} | "
             f"{fmt(s['forward_deg_mean'], '.1f')} | {fmt(s['gripper_accuracy'], '.2f')} |"
         )
+    return "\n".join(lines)
+
+
+def format_task_table(rows: list[PolicyScores]) -> str:
+    """Per policy and task, the median position error and the gripper accuracy at each keyframe index.
+
+    Empty when the keyframes carry fewer than two tasks (the overall table says it all).
+    """
+    if len({k.task for row in rows for k in row.keyframes}) < 2:
+        return ""
+
+    def per_index(groups: dict[int, list[KeyframeScore]], value: Any) -> str:
+        return " / ".join(value(scores) for scores in groups.values())
+
+    def median_cm(scores: list[KeyframeScore]) -> str:
+        return f"{np.median([k.position_cm for k in scores]):.1f}"
+
+    def gripper(scores: list[KeyframeScore]) -> str:
+        right = [k.gripper_correct for k in scores if k.gripper_correct is not None]
+        return f"{np.mean(right):.2f}" if right else "n/a"
+
+    lines = [
+        "| policy | task | keyframes | position error (cm), median, by keyframe index | gripper accuracy, by "
+        "keyframe index |",
+        "|---|---|---|---|---|",
+    ]
+    for row in rows:
+        for task, groups in row.by_task_and_index().items():
+            n = sum(len(v) for v in groups.values())
+            lines.append(
+                f"| {row.name} | {task or 'n/a'} | {n} | {per_index(groups, median_cm)} | "
+                f"{per_index(groups, gripper)} |"
+            )
     return "\n".join(lines)
 
 
@@ -268,4 +317,5 @@ def render_results_table(data: dict[str, Any]) -> str:
         f"{ds.get('description', '')} (commit `{str(data.get('commit', ''))[:12]}`, "
         f"`{' '.join(data.get('command', []))}`, {str(data.get('created', ''))[:10]}).\n"
     )
-    return format_table(rows) + "\n" + footer
+    tasks = format_task_table(rows)
+    return format_table(rows) + "\n" + (f"\n{tasks}\n" if tasks else "") + footer

@@ -62,6 +62,7 @@ def run(cfg: EvalKeyframesConfig, command: list[str] | None = None) -> dict:
     from lerobot_scvla.robot.keyframe_eval import (
         evaluate_policy,
         format_table,
+        format_task_table,
         mean_pose_scores,
         results_json,
     )
@@ -75,6 +76,8 @@ def run(cfg: EvalKeyframesConfig, command: list[str] | None = None) -> dict:
     if cfg.mean_baseline_episodes:
         rows.append(mean_pose_scores(dataset, cfg.mean_baseline_episodes, cfg.episodes))
     print(format_table(rows))
+    if tasks := format_task_table(rows):
+        print(f"\n{tasks}")
     from lerobot_scvla.results_file import provenance
 
     prov = provenance()

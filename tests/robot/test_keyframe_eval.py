@@ -15,6 +15,7 @@ from lerobot_scvla.robot.keyframe_eval import (
     KeyframeScore,
     PolicyScores,
     format_table,
+    format_task_table,
     render_results_table,
     results_json,
     score_keyframe,
@@ -88,3 +89,26 @@ def test_the_simulated_so101_chain_records_builds_fine_tunes_and_scores(tmp_path
         assert np.isfinite(row["position_cm_mean"])
     summary = json.loads((tmp_path / "chain" / "keyframes" / "meta" / "keyframes_summary.json").read_text())
     assert summary["pose_frame"] == "camera" and summary["totals"]["keyframes"] >= 3 * 5
+
+
+def test_keyframes_of_several_tasks_get_a_table_per_task_and_keyframe_index(tmp_path):
+    def score(task, index, cm, right):
+        return KeyframeScore(index, index, cm, 0.0, 0.0, right, False, task)
+
+    usb = [score("take the usb out", i, cm, right) for i, cm, right in [(0, 1.0, True), (1, 3.0, False)]]
+    keyframes = [*usb, score("close the box", 0, 5.0, True), score("take the usb out", 1, 5.0, True)]
+    row = PolicyScores("A", "/a", "scvla", 10, keyframes)
+    assert list(row.by_task_and_index()) == ["close the box", "take the usb out"]
+    table = format_task_table([row])
+    assert "| A | close the box | 1 | 5.0 | 1.00 |" in table
+    assert "| A | take the usb out | 3 | 1.0 / 4.0 | 1.00 / 0.50 |" in table  # index 1: median of 3 and 5
+    data = results_json([row], command=["x"], dataset={}, commit="abc", created="2026-12-24")
+    path = tmp_path / "kf.json"
+    path.write_text(json.dumps(data))
+    assert table in render_file(path)
+    one_task = PolicyScores("B", "/b", "act", 10, usb)
+    assert format_task_table([one_task]) == "" and "by keyframe index" not in render_results_table(
+        results_json([one_task], command=["x"], dataset={}, commit="abc", created="2026-12-24")
+    )
+    old = KeyframeScore(**{k: v for k, v in vars(usb[0]).items() if k != "task"})  # a file without tasks
+    assert old.task == ""
