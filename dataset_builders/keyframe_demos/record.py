@@ -23,7 +23,8 @@ from lerobot_scvla.sim.keyframe_tasks.keyframe_world import demonstrator_keyfram
 STATE_NAMES = ["px", "py", "pz", "ux", "uy", "uz", "fx", "fy", "fz", "gripper_opening"]
 """The state's columns: the tool pose now and the finger opening (0 shut .. 1 fully open)."""
 
-KEYFRAME_INDEX = "keyframe.index"
+KEYFRAME_INDEX = keys.OBS_KEYFRAME_INDEX
+"""The keyframes run before the frame: the env's observation of that name (the fast prompt's step)."""
 KEYFRAME_TASK_SEED = "keyframe.task_seed"
 KEYFRAME_ARRIVED = "keyframe.arrived"
 

@@ -267,6 +267,9 @@ class AblationsConfig:
         bin_label_sigma: if > 0, a generated pose bin's target is a Gaussian of this width (in bins) over
             the neighbouring bins instead of the one bin (an ordinal-aware cross-entropy); 0 = plain
             cross-entropy, as in the paper.
+        keyframe_step: on keyframe data that carries ``observation.keyframe.index``, the fast prompt names
+            the keyframe's step in the plan (RLBench keyframe agents' timestep); ``false``: the paper's fast
+            prompt (the step is then seen only in the image).
     """
 
     slow_system: str = "model"
@@ -276,6 +279,7 @@ class AblationsConfig:
     constrained_decoding: bool = True
     max_new_tokens: int = 96
     bin_label_sigma: float = 0.0
+    keyframe_step: bool = True
 
     def __post_init__(self) -> None:
         if self.slow_system not in SLOW_SYSTEMS:

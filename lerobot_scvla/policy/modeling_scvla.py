@@ -9,12 +9,10 @@ the end token with ``literal_loss_weight`` (they never matter for constrained de
 free generation usable for comparison).
 
 Inference (``select_action``): on an episode's first attempt (``observation.attempt.index`` 0 or absent) the
-fast prompt; on later attempts :meth:`lerobot_scvla.policy.slow_system.SlowSystem.step` (detection -> cause ->
-experts -> correction). On keyframe tasks (a 7-DoF action and ``observation.keyframe.index``) the fast prompt
-gives every keyframe and the slow system checks each one after it ran
-(:mod:`lerobot_scvla.policy.keyframe_slow_system`). Answers are decoded with the grammars
-(:mod:`lerobot_scvla.policy.decoding`). The output is the normalized pose; a NaN row means "stop" and becomes
-the stop pose in the post-processor.
+fast prompt; later, :meth:`lerobot_scvla.policy.slow_system.SlowSystem.step` (detection -> cause -> experts ->
+correction). On keyframe tasks (a 7-DoF action, ``observation.keyframe.index``) the fast prompt gives every
+keyframe and the slow system checks each one after it ran (:mod:`~lerobot_scvla.policy.keyframe_slow_system`).
+Answers are decoded in the grammars; the output is the normalized pose (NaN rows: "stop", the stop pose).
 
 Checkpoints are LeRobot's (``config.json`` + ``model.safetensors``, which holds the backbone, the policy's own
 LoRA adapters and the EMA) plus the backbone's assets (the tokenizer file), written by ``_save_pretrained``
@@ -515,7 +513,7 @@ class SCVLAPolicy(PreTrainedPolicy):
                 action, system = decision.action, self.slow_system.name
         if action is None:
             reason = trace.decision
-            action = self._fast_pose(batch, i, trace)
+            action = self._fast_pose(batch, i, trace, memory.corrections)
             trace.decision = f"{reason}; fast keyframe" if reason else trace.decision
         memory.front, memory.action = front.detach().clone(), np.asarray(action, np.float64).copy()
         if self.rollout_log is not None:
@@ -530,9 +528,9 @@ class SCVLAPolicy(PreTrainedPolicy):
                 f"(attempt.max={budget}: at most {budget - 1}); lower it or raise --env.max_attempts."
             )
 
-    def _fast_pose(self, batch: dict[str, Any], i: int, trace: SlowTrace) -> np.ndarray:
+    def _fast_pose(self, batch: dict[str, Any], i: int, trace: SlowTrace, corrections: int = 0) -> np.ndarray:
         """The fast system: the pose prompt about the front image, answered greedily."""
-        text, ids = self._fast_prompt(batch, i)
+        text, ids = self._fast_prompt(batch, i, corrections)
         images = self.family_images(batch, prompts.FAST, i) or []
         result = self.ask(prompts.FAST, text, images, prompt_ids=ids)
         trace.prompts[prompts.FAST] = text
@@ -549,16 +547,22 @@ class SCVLAPolicy(PreTrainedPolicy):
             return pose
         return np.append(pose, self._fast_gripper.get(i, 1.0))
 
-    def _fast_prompt(self, batch: dict[str, Any], i: int) -> tuple[str, list[int] | None]:
-        """Env ``i``'s fast prompt and the pre-processor's ids of it (``None`` where it has none)."""
-        rendered = batch.get(PROMPTS)
+    def _fast_prompt(self, batch: dict[str, Any], i: int, spent: int = 0) -> tuple[str, list[int] | None]:
+        """Env ``i``'s fast prompt and the pre-processor's ids of it (``None`` where it has none).
+
+        A prompt that names the keyframe step names the plan's: the env's index less the keyframes ``spent``
+        by this episode's corrections.
+        """
+        rendered, task = batch.get(PROMPTS), batch.get("task")
+        task = task[i] if isinstance(task, list) else str(task)
         if rendered is not None and prompts.FAST in rendered[i]:
             self.check_tokenized(batch)
             entry = rendered[i][prompts.FAST]
+            if entry.get("step") is not None and spent > 0:
+                return prompts.render_fast_prompt(task, max(int(entry["step"]) - spent, 0)), None
             ids = entry.get(PROMPT_IDS)
             return entry["text"], (list(ids) if ids is not None else None)
-        task = batch.get("task")
-        return prompts.render_fast_prompt(task[i] if isinstance(task, list) else str(task)), None
+        return prompts.render_fast_prompt(task), None
 
     def slow_observation(self, batch: dict[str, Any], i: int, attempt: int = 0) -> SlowObservation:
         """What the slow system and its experts see of env ``i`` (images, depth, camera, executed pose)."""

@@ -80,7 +80,11 @@ def make_scvla_pre_post_processors(
         PackPosesStep(action_dim=config.action_dim),
         steps.normalize,
         UnpackPosesStep(),
-        PromptStep(end_state_key=config.end_state_key, keyframes=config.with_gripper),
+        PromptStep(
+            end_state_key=config.end_state_key,
+            keyframes=config.with_gripper,
+            step_prompts=config.ablations.keyframe_step,
+        ),
         TokenizePromptsStep(
             backbone=config.backbone,
             chat_template=config.hf.chat_template,

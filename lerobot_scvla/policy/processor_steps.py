@@ -296,14 +296,25 @@ class PromptStep(SameFeaturesStep):
     the task can still finish after the keyframe, answer the cause among position, rotation and gripper, and
     correct without an expert candidate (the answer is the demonstrator's keyframe).
 
+    With ``keyframe_steps``, the fast prompt names the frame's keyframe step
+    (``observation.keyframe.index``, the keyframes run before it; :func:`prompts.render_fast_prompt`); the
+    policy shifts it by the corrections it has sent in the episode (each spends a keyframe).
+
     Attributes:
         end_state_key: the end-state image (its presence enables detection and cause).
         keyframes: render the keyframe prompts. Turned on by the first training action of 10 floats (a
             9-float checkpoint fine-tuned on a keyframe dataset saves a processor that renders them).
+        step_prompts: whether ``keyframe_steps`` may turn on (``--policy.ablations.keyframe_step``).
+        keyframe_steps: name the keyframe step in the fast prompt. Turned on by the first training batch of
+            keyframes that carries ``observation.keyframe.index`` (the keyframe builders' datasets); a
+            checkpoint trained without the column keeps the paper's fast prompt, even where the env
+            observes the index.
     """
 
     end_state_key: str = keys.END_STATE
     keyframes: bool = False
+    step_prompts: bool = True
+    keyframe_steps: bool = False
 
     @override
     def __call__(self, transition: EnvTransition) -> EnvTransition:
@@ -318,6 +329,16 @@ class PromptStep(SameFeaturesStep):
         if has_action and action.shape[-1] == pose_lib.POSE_DIM + 1:
             self.keyframes = True
         keyframe = self.keyframes
+        step_obs = obs.get(keys.OBS_KEYFRAME_INDEX)
+        if keyframe and self.step_prompts and has_action and isinstance(step_obs, torch.Tensor):
+            self.keyframe_steps = True
+        steps = _flat_int(step_obs, batch) if keyframe and self.keyframe_steps else None
+        if steps is None and keyframe and self.keyframe_steps:
+            raise ValueError(
+                f"This checkpoint's fast prompt names the keyframe step, but the batch has no "
+                f"`{keys.OBS_KEYFRAME_INDEX}`: run it in --env.type=sapien_keyframes or pass keyframe frames "
+                "from scvla-build-keyframe-demos / scvla-build-keyframe-faults."
+            )
         causes = prompts.answered_causes(keyframe)
         action_bins = quantize_tensor(action.reshape(batch, -1)) if has_action else None
         attempt = obs.get(ATTEMPT_POSE_NORMALIZED)
@@ -336,8 +357,9 @@ class PromptStep(SameFeaturesStep):
             task = tasks[i]
             families: dict[str, dict[str, Any]] = {
                 prompts.FAST: {
-                    "text": prompts.render_fast_prompt(task),
+                    "text": prompts.render_fast_prompt(task, steps[i] if steps is not None else None),
                     "answer": prompts.pose_answer(action_bins[i]) if action_bins is not None else None,
+                    "step": steps[i] if steps is not None else None,
                 }
             }
             if slow_inputs:
@@ -399,7 +421,12 @@ class PromptStep(SameFeaturesStep):
 
     @override
     def get_config(self) -> dict[str, Any]:
-        return {"end_state_key": self.end_state_key, "keyframes": self.keyframes}
+        return {
+            "end_state_key": self.end_state_key,
+            "keyframes": self.keyframes,
+            "step_prompts": self.step_prompts,
+            "keyframe_steps": self.keyframe_steps,
+        }
 
 
 @ProcessorStepRegistry.register(name="scvla_stop_pose")

@@ -89,7 +89,7 @@ def test_frames_are_the_demonstrators_keyframes(demo_dataset):
         # the episode ends where the env reports success (at or before the demonstrator's last keyframe)
         assert len(frames) <= DEMONSTRATOR_KEYFRAMES[task]
         np.testing.assert_allclose(actions, plan[: len(frames)], atol=1e-5)
-        assert [int(f["keyframe.index"]) for f in frames] == list(range(len(frames)))
+        assert [int(f[keys.OBS_KEYFRAME_INDEX]) for f in frames] == list(range(len(frames)))
         image = frames[0][keys.FRONT]
         assert tuple(image.shape) == (3, SIZE, SIZE) and float(image.std()) > 0.01
         assert frames[0]["task"] in ("close the box", "take the usb stick out of the computer")
@@ -129,6 +129,17 @@ def test_act_trains_on_the_demonstrations_and_runs_in_lerobot_eval(demo_dataset,
     ckpt = train_dir / "checkpoints" / "last" / "pretrained_model"
     config = json.loads((ckpt / "config.json").read_text())
     assert {keys.FRONT, keys.OBS_STATE} <= set(config["input_features"])
+    # scvla-eval-keyframes scores it offline on the demonstrations' keyframes, per task and keyframe index
+    from lerobot_scvla.robot.keyframe_eval_cli import EvalKeyframesConfig, run
+
+    cfg = EvalKeyframesConfig("local/kf_demos_test", str(demo_dataset), policies={"ACT": str(ckpt)})
+    data = run(cfg, command=["scvla-eval-keyframes"])
+    scored = data["rows"][0]["per_keyframe"]
+    assert len(scored) == data["dataset"]["keyframes"] > 0 and data["rows"][0]["gripper_accuracy"] is not None
+    assert {k["task"] for k in scored} == {"close the box", "take the usb stick out of the computer"}
+    assert [k["frame_index"] for k in scored if k["episode_index"] == 0] == list(
+        range(sum(k["episode_index"] == 0 for k in scored))
+    )  # one frame per keyframe: the frame index is the keyframe's
     out_dir = tmp_path / "eval"
     evaluate = [
         venv_command("lerobot-eval"), f"--policy.path={ckpt}", "--policy.device=cpu",

@@ -107,7 +107,7 @@ def test_frames_hold_the_demonstrator_the_fault_and_the_simulators_verdict(fault
     lost_ids = []
     for i in range(len(ds)):
         f = ds[i]
-        seed, k = int(f["keyframe.task_seed"]), int(f["keyframe.index"])
+        seed, k = int(f["keyframe.task_seed"]), int(f[keys.OBS_KEYFRAME_INDEX])
         fault_code = int(f["keyframe.fault"])
         ext = f[keys.EXTRINSICS].numpy().reshape(3, 4)
         demo = encode_keyframe(demonstrator_keyframes("take_usb_out", seed)[k], "camera", ext)

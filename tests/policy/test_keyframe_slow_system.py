@@ -115,7 +115,7 @@ def test_the_policy_checks_each_keyframe_after_it_ran_and_spends_the_budget_on_c
     model = _Family(detect="no", cause="position")
     fast_calls = []
     policy.slow_system = KeyframeSlowSystem(model, RepeatExpert(), SlowSettings.from_config(cfg))
-    policy._fast_pose = lambda batch, i, trace: fast_calls.append(i) or np.append(np.zeros(9), 1.0)
+    policy._fast_pose = lambda b, i, t, spent: fast_calls.append((i, spent)) or np.append(np.zeros(9), 1.0)
     policy.reset()
 
     def batch(index: int, shade: float) -> dict:
@@ -124,16 +124,16 @@ def test_the_policy_checks_each_keyframe_after_it_ran_and_spends_the_budget_on_c
                 POSE_OFFSET: torch.zeros(1, 9), POSE_SCALE: torch.ones(1, 9)}  # fmt: skip
 
     first = policy.select_action(batch(0, 0.1))  # keyframe 0: the fast system, nothing to check yet
-    assert fast_calls == [0] and not model.asked and float(first[0, 9]) == 1.0
+    assert fast_calls == [(0, 0)] and not model.asked and float(first[0, 9]) == 1.0
     second = policy.select_action(batch(1, 0.2))  # keyframe 0 rejected: the corrected keyframe
     np.testing.assert_allclose(second[0, :9].numpy(), pose_text.dequantize(CORRECTED_BINS), atol=1e-6)
-    assert float(second[0, 9]) == -1.0 and fast_calls == [0]
+    assert float(second[0, 9]) == -1.0 and fast_calls == [(0, 0)]
     front_seen = [images for family, _, images in model.asked if family == prompts.DETECT]
     assert front_seen == [["front", "end_state"]]
     policy.select_action(batch(2, 0.3))  # the budget (1) is spent: the fast system, no detection asked
-    assert fast_calls == [0, 0] and len(model.asked) == 3
+    assert fast_calls == [(0, 0), (0, 1)] and len(model.asked) == 3  # told the one keyframe spent
     policy.select_action(batch(0, 0.4))  # a new episode: memory and budget start again
-    assert fast_calls == [0, 0, 0]
+    assert fast_calls == [(0, 0), (0, 1), (0, 0)]
     policy.select_action(batch(1, 0.5))
     assert len(model.asked) == 6
     from lerobot_scvla.rollout_log import PolicyAttemptRecord, read_records
@@ -156,7 +156,7 @@ def test_keyframe_tasks_refuse_another_slow_system():
     cfg.input_features = {cfg.front_key: PolicyFeature(type=FeatureType.VISUAL, shape=(3, 32, 32))}
     cfg.output_features = {"action": PolicyFeature(type=FeatureType.ACTION, shape=(10,))}
     policy = SCVLAPolicy(cfg)
-    policy._fast_pose = lambda batch, i, trace: np.append(np.zeros(9), 1.0)
+    policy._fast_pose = lambda batch, i, trace, spent: np.append(np.zeros(9), 1.0)
     policy.reset()
     batch = {cfg.front_key: torch.zeros(1, 3, 32, 32), "task": ["close the box"],
              POSE_OFFSET: torch.zeros(1, 9), POSE_SCALE: torch.ones(1, 9)}  # fmt: skip
@@ -213,3 +213,47 @@ def test_the_rollout_log_names_a_keyframe_records_task_and_seed(tmp_path):
     (record,) = [r for r in read_records(tmp_path / "log.jsonl") if isinstance(r, PolicyAttemptRecord)]
     assert (record.scene_index, record.attempt, record.category) == (1_000_003, 2, TASK_NAMES[1])
     assert record.pose == [1.0] * 9
+
+
+def test_the_keyframe_fast_prompt_names_the_plan_step_once_trained_with_it():
+    from lerobot.processor import TransitionKey
+
+    from lerobot_scvla import keys
+    from lerobot_scvla.policy.modeling_scvla import SCVLAPolicy
+    from lerobot_scvla.policy.processor_steps import PROMPTS, PromptStep
+
+    def transition(index, action=True):
+        obs = {keys.FRONT: torch.zeros(1, 3, 8, 8)}
+        if index is not None:
+            obs[keys.OBS_KEYFRAME_INDEX] = torch.tensor([[float(index)]])
+        return {TransitionKey.OBSERVATION: obs, TransitionKey.COMPLEMENTARY_DATA: {"task": ["close the box"]},
+                **({TransitionKey.ACTION: torch.zeros(1, 10)} if action else {})}  # fmt: skip
+
+    def fast(step, t):
+        return step(t)[TransitionKey.COMPLEMENTARY_DATA][PROMPTS][0][prompts.FAST]
+
+    trained_without = PromptStep()
+    assert fast(trained_without, transition(None))["text"] == prompts.render_fast_prompt("close the box")
+    env = fast(trained_without, transition(2, action=False))  # the env observes the index: the paper's prompt
+    assert env["step"] is None and "keyframe" not in env["text"] and not trained_without.keyframe_steps
+    step = PromptStep()
+    trained = fast(step, transition(2))  # a keyframe dataset with the column turns it on
+    assert step.keyframe_steps and step.get_config()["keyframe_steps"]
+    third = "Predict the contact point and orientation of the third keyframe for close the box."
+    assert trained["text"] == third
+    assert fast(step, transition(0, action=False))["step"] == 0
+    ablated = PromptStep(step_prompts=False)  # --policy.ablations.keyframe_step=false: the paper's prompt
+    assert fast(ablated, transition(2))["step"] is None and not ablated.keyframe_steps
+    with pytest.raises(ValueError, match="observation.keyframe.index"):
+        step(transition(None, action=False))
+    assert prompts.render_fast_prompt("close the box", 99).endswith("twentieth keyframe for close the box.")
+    with pytest.raises(ValueError, match="0 or more"):
+        prompts.render_fast_prompt("close the box", -1)
+    # the policy names the plan's step: the env's index less the keyframes its corrections spent
+    entry = {"text": trained["text"], "step": 2, "prompt_ids": [1, 2]}
+    batch = {PROMPTS: [{prompts.FAST: entry}], "task": ["close the box"]}
+    policy = SCVLAPolicy.__new__(SCVLAPolicy)
+    policy.check_tokenized = lambda batch: None
+    assert SCVLAPolicy._fast_prompt(policy, batch, 0) == (trained["text"], [1, 2])
+    text, ids = SCVLAPolicy._fast_prompt(policy, batch, 0, spent=1)
+    assert ids is None and text == prompts.render_fast_prompt("close the box", 1)

@@ -35,7 +35,7 @@ def test_each_family_sees_only_its_inputs():
             prompts.CORRECT: prompts.render_correct_prompt,
         }.items()
     }
-    assert params[prompts.FAST] == ["task"]
+    assert params[prompts.FAST] == ["task", "step"]  # step: the keyframe's place in the plan (keyframe tasks)
     # keyframe: which question; gripper_open: the keyframe's gripper command the policy sent
     assert params[prompts.DETECT] == ["task", "executed_bins", "keyframe", "gripper_open"]
     assert params[prompts.CAUSE] == ["task", "executed_bins", "keyframe", "gripper_open"]

@@ -8,7 +8,7 @@ from lerobot_scvla.policy.tokenizer import TOKENIZER_FILE, WordTokenizer, defaul
 
 # The default vocabulary's fingerprint. If it changes, old checkpoints still load their own saved vocabulary,
 # but a fresh policy's ids differ: update it deliberately (it follows the prompt templates' words).
-GOLDEN_FINGERPRINT = "969d03737f3182b623568568fbf8d77a87d7df7ca9bd19e920c9f31918f8ca58"
+GOLDEN_FINGERPRINT = "c97d79af79daf7bd155119da54bd2d0cdf6cfb3529b1e0f2d1829ba683f4dc30"
 
 
 def test_vocabulary_is_deterministic_and_has_single_token_bins():

@@ -61,6 +61,14 @@ def family_image_roles(family: str, keyframes: bool = False) -> tuple[str, ...]:
 
 
 FAST_TEMPLATE = "Predict the contact point and orientation for {task}."
+FAST_KEYFRAME_TEMPLATE = "Predict the contact point and orientation of the {ordinal} keyframe for {task}."
+KEYFRAME_ORDINALS: tuple[str, ...] = (
+    "first", "second", "third", "fourth", "fifth", "sixth", "seventh", "eighth", "ninth", "tenth",
+    "eleventh", "twelfth", "thirteenth", "fourteenth", "fifteenth", "sixteenth", "seventeenth",
+    "eighteenth", "nineteenth", "twentieth",
+)  # fmt: skip
+"""How the keyframe fast prompt names the keyframe's place in the task's plan (words, not numbers: an integer
+in a prompt reads as a pose bin to the copy head). A step past the last reads as the last."""
 EXECUTED_TEMPLATE = "The robot executed the pose where the {pose}."
 DETECT_TEMPLATE = "{executed} {question} Please answer yes or no."
 CAUSE_TEMPLATE = (
@@ -171,9 +179,24 @@ def executed_pose_sentence(bins: Sequence[int] | NDArray[np.int64], gripper_open
     return EXECUTED_TEMPLATE.format(pose=pose_text.render_pose_phrase(_bins(bins), gripper_open))
 
 
-def render_fast_prompt(task: str) -> str:
-    """The fast system's prompt: the paper's pose question. Sees only the task (and the front image)."""
-    return FAST_TEMPLATE.format(task=_check_task(task))
+def render_fast_prompt(task: str, step: int | None = None) -> str:
+    """The fast system's prompt: the paper's pose question. Sees only the task (and the front image).
+
+    Args:
+        task: the plain task.
+        step: on keyframe tasks, the keyframe's index in the task's plan (0: the first; RLBench keyframe
+            agents' timestep input): the prompt then names it, so keyframes that start from look-alike views
+            (a pre-grasp and the grasp after it) ask different questions. ``None``: the paper's prompt.
+
+    Raises:
+        ValueError: for an empty task or a negative step.
+    """
+    if step is None:
+        return FAST_TEMPLATE.format(task=_check_task(task))
+    if step < 0:
+        raise ValueError(f"A keyframe step is 0 or more, got {step}.")
+    ordinal = KEYFRAME_ORDINALS[min(int(step), len(KEYFRAME_ORDINALS) - 1)]
+    return FAST_KEYFRAME_TEMPLATE.format(ordinal=ordinal, task=_check_task(task))
 
 
 def render_detect_prompt(
@@ -299,6 +322,8 @@ def template_texts() -> tuple[str, ...]:
     """Every fixed template string (for a backbone's vocabulary)."""
     return (
         FAST_TEMPLATE,
+        FAST_KEYFRAME_TEMPLATE,
+        *KEYFRAME_ORDINALS,
         EXECUTED_TEMPLATE,
         DETECT_TEMPLATE,
         CAUSE_TEMPLATE,
@@ -331,7 +356,9 @@ __all__ = [
     "KEYFRAME_FAMILY_IMAGES",
     "family_image_roles",
     "FAST",
+    "FAST_KEYFRAME_TEMPLATE",
     "KEYFRAME_CAUSES",
+    "KEYFRAME_ORDINALS",
     "KEYFRAME_CAUSE_GRAMMAR",
     "POSE_GRAMMAR",
     "answered_causes",
