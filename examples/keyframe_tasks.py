@@ -278,7 +278,7 @@ def main(argv: list[str] | None = None) -> int:
     act, _ = train("act", ACT_ARGS, data, out, args.steps, args.batch_size, reuse=args.reuse_checkpoints)
     fast_log = out / "scvla_fast_rollout.jsonl"
     fast_log.unlink(missing_ok=True)
-    fast_only = ["--policy.slow.max_corrections=0"] if args.slow else []
+    fast_only = ["--policy.slow.max_corrections=0"]  # the policy's default checks every keyframe
     fast_args = [f"--policy.path={scvla}", f"--policy.rollout_log={fast_log}", *fast_only]
     fast = evaluate("scvla_fast", fast_args, out, args.trials, args.image_size, args.seed)
     fast.figures = rollout_figures(fast_log, fast.n_episodes, args.image_size)
