@@ -64,6 +64,13 @@ def _offset_range(text: str) -> tuple[float, float]:
     return lo, hi
 
 
+def _fast_inputs(checkpoint: Path) -> str:
+    """What the checkpoint's fast prompt sees: the image, the task and (if it names it) the step."""
+    steps = json.loads((checkpoint / "policy_preprocessor.json").read_text())
+    named = any(s.get("config", {}).get("keyframe_steps") for s in steps.get("steps", []))
+    return "image + task + the keyframe's step" if named else "image + task"
+
+
 def _run(cmd: list[str], log: Path) -> float:
     start = time.time()
     with open(log, "w") as f:
@@ -293,8 +300,8 @@ def main(argv: list[str] | None = None) -> int:
     rows = [
         (evaluate("act", [f"--policy.path={act}"], out, args.trials, args.image_size, args.seed),
          {"policy": "LeRobot ACT (ResNet-18 from scratch), image + state", "budget": budget}),
-        (fast, {"policy": f"SC-VLA fast (tiny backbone from scratch), image + task, trained on {trained_on}",
-                "budget": scvla_budget}),
+        (fast, {"policy": f"SC-VLA fast (tiny backbone from scratch), {_fast_inputs(scvla)}, trained on "
+                          f"{trained_on}", "budget": scvla_budget}),
     ]  # fmt: skip
     if args.slow:
         log = out / "scvla_fast_slow_rollout.jsonl"
