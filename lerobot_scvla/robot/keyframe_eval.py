@@ -313,7 +313,8 @@ def render_results_table(data: dict[str, Any]) -> str:
     ]
     ds = data.get("dataset", {})
     footer = (
-        f"\n{ds.get('keyframes', '?')} held-out keyframes of {len(ds.get('episodes') or [])} episodes: "
+        f"\n{ds.get('keyframes', '?')} held-out keyframes of "
+        f"{len(ds['episodes']) if ds.get('episodes') else 'all the'} episodes: "
         f"{ds.get('description', '')} (commit `{str(data.get('commit', ''))[:12]}`, "
         f"`{' '.join(data.get('command', []))}`, {str(data.get('created', ''))[:10]}).\n"
     )
