@@ -42,6 +42,7 @@ from dataset_builders.keyframe_demos.build import build_keyframe_demos
 from dataset_builders.keyframe_demos.config import BuildKeyframeDemosConfig
 from dataset_builders.keyframe_faults.build import build_keyframe_faults
 from dataset_builders.keyframe_faults.config import BuildKeyframeFaultsConfig
+from lerobot_scvla.cpl.checkpoints import PREPROCESSOR_FILE
 from lerobot_scvla.eval_runner import lerobot_eval_executable
 from lerobot_scvla.policy.train import lerobot_train_executable
 from lerobot_scvla.results_file import EpisodeOutcome, ResultsFile, RunResult, provenance
@@ -66,7 +67,7 @@ def _offset_range(text: str) -> tuple[float, float]:
 
 def _fast_inputs(checkpoint: Path) -> str:
     """What the checkpoint's fast prompt sees: the image, the task and (if it names it) the step."""
-    steps = json.loads((checkpoint / "policy_preprocessor.json").read_text())
+    steps = json.loads((checkpoint / PREPROCESSOR_FILE).read_text())
     named = any(s.get("config", {}).get("keyframe_steps") for s in steps.get("steps", []))
     return "image + task + the keyframe's step" if named else "image + task"
 

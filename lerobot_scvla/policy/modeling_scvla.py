@@ -513,7 +513,7 @@ class SCVLAPolicy(PreTrainedPolicy):
                 action, system = decision.action, self.slow_system.name
         if action is None:
             reason = trace.decision
-            action = self._fast_pose(batch, i, trace, memory.corrections)
+            action = self._fast_pose(batch, i, trace, spent=memory.corrections)
             trace.decision = f"{reason}; fast keyframe" if reason else trace.decision
         memory.front, memory.action = front.detach().clone(), np.asarray(action, np.float64).copy()
         if self.rollout_log is not None:
@@ -528,9 +528,9 @@ class SCVLAPolicy(PreTrainedPolicy):
                 f"(attempt.max={budget}: at most {budget - 1}); lower it or raise --env.max_attempts."
             )
 
-    def _fast_pose(self, batch: dict[str, Any], i: int, trace: SlowTrace, corrections: int = 0) -> np.ndarray:
+    def _fast_pose(self, batch: dict[str, Any], i: int, trace: SlowTrace, spent: int = 0) -> np.ndarray:
         """The fast system: the pose prompt about the front image, answered greedily."""
-        text, ids = self._fast_prompt(batch, i, corrections)
+        text, ids = self._fast_prompt(batch, i, spent)
         images = self.family_images(batch, prompts.FAST, i) or []
         result = self.ask(prompts.FAST, text, images, prompt_ids=ids)
         trace.prompts[prompts.FAST] = text

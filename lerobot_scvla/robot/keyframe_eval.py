@@ -11,7 +11,7 @@ LeRobot policy whose action is the pose contract works: SC-VLA, LeRobot's ACT tr
 from __future__ import annotations
 
 import logging
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -194,12 +194,12 @@ def evaluate_policy(
             item = dataset[i]
             episode = int(item["episode_index"])
             policy.reset()
-            action = post(policy.select_action(pre(_observation(item, input_keys, task))))
+            obs = _observation(item, input_keys, task)
+            action = post(policy.select_action(pre(obs)))
             predicted = action.reshape(-1).detach().cpu().numpy().astype(np.float64)
             recorded = item[keys.ACTION].numpy().astype(np.float64)
             frame = int(item.get("keyframe.frame_index", item["frame_index"]))
-            prompt = task if task is not None else str(item.get("task", ""))
-            scores.append(score_keyframe(predicted, recorded, episode, frame, prompt))
+            scores.append(score_keyframe(predicted, recorded, episode, frame, obs["task"][0]))
     dim = int(policy.config.output_features[keys.ACTION].shape[0])
     return PolicyScores(name, str(policy_path), str(policy.config.type), dim, scores)
 
@@ -257,15 +257,8 @@ def format_task_table(rows: list[PolicyScores]) -> str:
     if len({k.task for row in rows for k in row.keyframes}) < 2:
         return ""
 
-    def per_index(groups: dict[int, list[KeyframeScore]], value: Any) -> str:
-        return " / ".join(value(scores) for scores in groups.values())
-
-    def median_cm(scores: list[KeyframeScore]) -> str:
-        return f"{np.median([k.position_cm for k in scores]):.1f}"
-
-    def gripper(scores: list[KeyframeScore]) -> str:
-        right = [k.gripper_correct for k in scores if k.gripper_correct is not None]
-        return f"{np.mean(right):.2f}" if right else "n/a"
+    def per_index(summaries: list[dict[str, Any]], key: str, spec: str) -> str:
+        return " / ".join("n/a" if s[key] is None else format(s[key], spec) for s in summaries)
 
     lines = [
         "| policy | task | keyframes | position error (cm), median, by keyframe index | gripper accuracy, by "
@@ -274,11 +267,11 @@ def format_task_table(rows: list[PolicyScores]) -> str:
     ]
     for row in rows:
         for task, groups in row.by_task_and_index().items():
-            n = sum(len(v) for v in groups.values())
-            lines.append(
-                f"| {row.name} | {task or 'n/a'} | {n} | {per_index(groups, median_cm)} | "
-                f"{per_index(groups, gripper)} |"
-            )
+            summaries = [replace(row, keyframes=scores).summary() for scores in groups.values()]
+            n = sum(s["keyframes"] for s in summaries)
+            position = per_index(summaries, "position_cm_median", ".1f")
+            gripper = per_index(summaries, "gripper_accuracy", ".2f")
+            lines.append(f"| {row.name} | {task or 'n/a'} | {n} | {position} | {gripper} |")
     return "\n".join(lines)
 
 
