@@ -6,6 +6,7 @@
 * ``adapters``: the policy's own LoRA adapters, what trains, and the EMA of the trained weights;
 * ``cofinetune``: the prompt families' sampling weights and loss terms;
 * ``slow``: the slow system's budget and its detection threshold;
+* ``augment``: training-time augmentation that moves the labels with the image;
 * ``ablations``: switches that only experiments turn (each default is the paper's design).
 
 The experts' block is :class:`lerobot_scvla.experts.configuration_experts.ExpertsConfig`.
@@ -242,6 +243,27 @@ class SlowSystemConfig:
         if not 0.0 < self.detect_threshold < 1.0:
             raise ValueError(
                 f"--policy.slow.detect_threshold must be in (0, 1), got {self.detect_threshold}."
+            )
+
+
+@dataclass
+class AugmentConfig:
+    """Training-time augmentation that moves the labels with the image (:mod:`.processor_augment`).
+
+    Attributes:
+        view_rotation_deg: each training frame's camera is turned about its optical centre by a random yaw,
+            pitch and roll up to this many degrees (the image warped by the rotation's homography, every
+            camera-frame pose, depth and the extrinsics turned with it); ``0``: off, the paper's training.
+            Needs camera-frame poses and ``observation.camera.intrinsics`` (the library's builders store
+            both).
+    """
+
+    view_rotation_deg: float = 0.0
+
+    def __post_init__(self) -> None:
+        if not 0.0 <= self.view_rotation_deg < 45.0:
+            raise ValueError(
+                f"--policy.augment.view_rotation_deg must be in [0, 45), got {self.view_rotation_deg}."
             )
 
 

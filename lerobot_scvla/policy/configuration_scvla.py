@@ -16,11 +16,15 @@ from lerobot_scvla import keys
 from lerobot_scvla.camera import DEFAULT_IMAGE_SIZE
 from lerobot_scvla.config_mixins import OneFrameOnePose
 from lerobot_scvla.experts.configuration_experts import ExpertsConfig
-from lerobot_scvla.policy import processor_steps  # noqa: F401  (registers the processor steps by name)
+from lerobot_scvla.policy import (
+    processor_augment,  # noqa: F401  (registers scvla_view_augment)
+    processor_steps,  # noqa: F401  (registers the processor steps by name)
+)
 from lerobot_scvla.policy.config_migration import migrate_config, needs_migration
 from lerobot_scvla.policy.configuration_blocks import (
     AblationsConfig,
     AdaptersConfig,
+    AugmentConfig,
     CoFinetuneConfig,
     HFBackboneConfig,
     SlowSystemConfig,
@@ -70,6 +74,7 @@ class SCVLAConfig(OneFrameOnePose, PreTrainedConfig):
         adapters: LoRA adapters, what trains (``finetune_mode``) and the EMA.
         cofinetune: the prompt families' sampling weights and loss terms.
         slow: the slow system's budget and detection threshold.
+        augment: training-time augmentation that moves the labels with the image (off by default).
         experts: the slow system's experts and the observation keys they read.
         ablations: experiment switches (every default is the paper's design).
     """
@@ -103,6 +108,7 @@ class SCVLAConfig(OneFrameOnePose, PreTrainedConfig):
     adapters: AdaptersConfig = field(default_factory=AdaptersConfig)
     cofinetune: CoFinetuneConfig = field(default_factory=CoFinetuneConfig)
     slow: SlowSystemConfig = field(default_factory=SlowSystemConfig)
+    augment: AugmentConfig = field(default_factory=AugmentConfig)
     experts: ExpertsConfig = field(default_factory=ExpertsConfig)
     ablations: AblationsConfig = field(default_factory=AblationsConfig)
 

@@ -2,7 +2,8 @@
 
 Pre-processing::
 
-    rename_observations_processor -> to_batch_processor -> scvla_resize_images -> device_processor
+    rename_observations_processor -> to_batch_processor -> scvla_view_augment (training frames only)
+    -> scvla_resize_images -> device_processor
     -> scvla_pack_poses -> normalizer_processor -> scvla_unpack_poses -> scvla_prompt_processor
     -> scvla_tokenize_prompts
 
@@ -32,6 +33,7 @@ from lerobot.processor import (
 
 from lerobot_scvla import schema
 from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
+from lerobot_scvla.policy.processor_augment import ViewAugmentStep
 from lerobot_scvla.policy.processor_steps import (
     PackPosesStep,
     PromptStep,
@@ -75,6 +77,7 @@ def make_scvla_pre_post_processors(
     input_steps = [
         steps.rename_observations,
         steps.add_batch_dim,
+        ViewAugmentStep(max_deg=config.augment.view_rotation_deg, rgb_keys=rgb_keys),
         ResizeImagesStep(keys=rgb_keys, size=config.image_size),
         steps.to_device,
         PackPosesStep(action_dim=config.action_dim),
