@@ -115,11 +115,13 @@ class ViewAugmentStep(SameFeaturesStep):
         max_deg: the largest yaw, pitch and roll (degrees); ``0`` turns the step off.
         rgb_keys: RGB images of the frame's camera (``(B, 3, H, W)``), warped bilinearly.
         depth_key: the frame's depth image (``(B, 1, H, W)``, metres), warped and re-measured.
+        intrinsics_key: the camera's ``3 x 3`` matrix (of the recorded images' size).
     """
 
     max_deg: float = 0.0
     rgb_keys: list[str] = field(default_factory=lambda: list(keys.RGB_KEYS))
     depth_key: str = keys.DEPTH
+    intrinsics_key: str = keys.INTRINSICS
 
     def __post_init__(self) -> None:
         if not 0.0 <= self.max_deg < 45.0:
@@ -131,11 +133,11 @@ class ViewAugmentStep(SameFeaturesStep):
         obs = transition.get(TransitionKey.OBSERVATION)
         if self.max_deg == 0.0 or not isinstance(action, torch.Tensor) or not obs:
             return transition
-        intrinsics = obs.get(keys.INTRINSICS)
+        intrinsics = obs.get(self.intrinsics_key)
         if not isinstance(intrinsics, torch.Tensor):
             raise KeyError(
                 f"--policy.augment.view_rotation_deg={self.max_deg} turns the camera, which needs its "
-                f"intrinsics ({keys.INTRINSICS!r}) in every training frame; the batch has "
+                f"intrinsics ({self.intrinsics_key!r}) in every training frame; the batch has "
                 f"{sorted(obs)}. Build the dataset with the library's builders, or set it to 0."
             )
         if action.ndim < 2:
@@ -170,4 +172,9 @@ class ViewAugmentStep(SameFeaturesStep):
 
     @override
     def get_config(self) -> dict[str, Any]:
-        return {"max_deg": self.max_deg, "rgb_keys": list(self.rgb_keys), "depth_key": self.depth_key}
+        return {
+            "max_deg": self.max_deg,
+            "rgb_keys": list(self.rgb_keys),
+            "depth_key": self.depth_key,
+            "intrinsics_key": self.intrinsics_key,
+        }

@@ -77,7 +77,12 @@ def make_scvla_pre_post_processors(
     input_steps = [
         steps.rename_observations,
         steps.add_batch_dim,
-        ViewAugmentStep(max_deg=config.augment.view_rotation_deg, rgb_keys=rgb_keys),
+        ViewAugmentStep(
+            max_deg=config.augment.view_rotation_deg,
+            rgb_keys=rgb_keys,
+            depth_key=config.experts.depth_key,
+            intrinsics_key=config.experts.intrinsics_key,
+        ),
         ResizeImagesStep(keys=rgb_keys, size=config.image_size),
         steps.to_device,
         PackPosesStep(action_dim=config.action_dim),

@@ -119,6 +119,24 @@ def test_training_frames_without_intrinsics_are_refused_with_the_fix(dataset):
         ViewAugmentStep(max_deg=5.0)({TransitionKey.OBSERVATION: obs, TransitionKey.ACTION: batch["action"]})
 
 
+def test_the_step_reads_the_intrinsics_and_depth_under_the_experts_keys(dataset):
+    batch = raw_batch(dataset, [0, 1])
+    obs = {k: v for k, v in batch.items() if k.startswith("observation.")}
+    obs["observation.cam.K"], obs["observation.cam.depth"] = obs.pop(keys.INTRINSICS), obs.pop(keys.DEPTH)
+    step = ViewAugmentStep(max_deg=5.0, depth_key="observation.cam.depth", intrinsics_key="observation.cam.K")
+    out = step({TransitionKey.OBSERVATION: obs, TransitionKey.ACTION: batch[keys.ACTION]})
+    assert not torch.allclose(
+        out[TransitionKey.OBSERVATION]["observation.cam.depth"], obs["observation.cam.depth"]
+    )
+    with pytest.raises(KeyError, match="observation.cam.K"):
+        step(
+            {
+                TransitionKey.OBSERVATION: {keys.FRONT: obs[keys.FRONT]},
+                TransitionKey.ACTION: batch[keys.ACTION],
+            }
+        )
+
+
 def test_the_config_bounds_the_rotation():
     with pytest.raises(ValueError, match="view_rotation_deg"):
         AugmentConfig(view_rotation_deg=60.0)
@@ -145,3 +163,4 @@ def test_the_policy_trains_on_turned_frames_and_the_pipeline_reloads(dataset, tm
     pre2, _ = make_pre_post_processors(policy.config, pretrained_path=str(tmp_path))
     step = next(s for s in pre2.steps if s.__class__._registry_name == "scvla_view_augment")
     assert step.max_deg == 5.0
+    assert (step.depth_key, step.intrinsics_key) == (policy.config.experts.depth_key, keys.INTRINSICS)
