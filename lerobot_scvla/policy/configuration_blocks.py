@@ -261,10 +261,18 @@ class AugmentConfig:
     view_rotation_deg: float = 0.0
 
     def __post_init__(self) -> None:
-        if not 0.0 <= self.view_rotation_deg < 45.0:
-            raise ValueError(
-                f"--policy.augment.view_rotation_deg must be in [0, 45), got {self.view_rotation_deg}."
-            )
+        check_view_rotation_deg(self.view_rotation_deg)
+
+
+def check_view_rotation_deg(value: float) -> float:
+    """Returns ``value`` if it is a valid ``--policy.augment.view_rotation_deg`` (in ``[0, 45)``).
+
+    Raises:
+        ValueError: otherwise.
+    """
+    if not 0.0 <= value < 45.0:
+        raise ValueError(f"--policy.augment.view_rotation_deg must be in [0, 45), got {value}.")
+    return value
 
 
 @dataclass

@@ -29,6 +29,7 @@ from lerobot.processor import ProcessorStepRegistry
 
 from lerobot_scvla import keys
 from lerobot_scvla import pose as pose_lib
+from lerobot_scvla.policy.configuration_blocks import check_view_rotation_deg
 from lerobot_scvla.policy.processor_steps import SameFeaturesStep
 
 POSE_KEYS = (keys.OBS_STATE, keys.ATTEMPT_POSE, keys.CANDIDATES)
@@ -124,8 +125,7 @@ class ViewAugmentStep(SameFeaturesStep):
     intrinsics_key: str = keys.INTRINSICS
 
     def __post_init__(self) -> None:
-        if not 0.0 <= self.max_deg < 45.0:
-            raise ValueError(f"--policy.augment.view_rotation_deg must be in [0, 45), got {self.max_deg}.")
+        check_view_rotation_deg(self.max_deg)
 
     @override
     def __call__(self, transition: EnvTransition) -> EnvTransition:

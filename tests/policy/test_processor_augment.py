@@ -142,6 +142,8 @@ def test_the_config_bounds_the_rotation():
         AugmentConfig(view_rotation_deg=60.0)
     with pytest.raises(ValueError, match="view_rotation_deg"):
         AugmentConfig(view_rotation_deg=-1.0)
+    with pytest.raises(ValueError, match="view_rotation_deg"):
+        ViewAugmentStep(max_deg=45.0)  # a saved pipeline edited by hand is checked too
 
 
 def test_the_policy_trains_on_turned_frames_and_the_pipeline_reloads(dataset, tmp_path):
