@@ -18,9 +18,12 @@ the faulty ones) and is evaluated twice with the same checkpoint and keyframe bu
 (``--policy.slow.max_corrections=0``) and **Fast + Slow** (the slow system after every keyframe, up to
 ``--max_corrections`` corrections per episode, each spending one of the episode's keyframes). Its held-out
 detection, cause and corrections (the fault dataset of the test scenes) go to ``<results_file>`` with
-``_detection`` before the suffix. ``--position_offset=MIN,MAX`` sizes the position faults of both fault
-datasets (m; default 2-5 cm); ``--fit_check`` also runs Fast on the first ``--trials`` training scenes (its
-keyframe error there, in the Fast row's figures: does it fit its own demonstrations?).
+``_detection`` before the suffix. With ``--experts`` the same checkpoint also runs as **Fast-then-Experts**
+(``--policy.ablations.slow_system=fast_then_experts --policy.experts.name=grasp``: every grasp the fast
+system answers placed, and the pull after it aimed, by the grasp expert from the env's depth; no detection),
+with its expert figures (``expert_figures``). ``--position_offset=MIN,MAX`` sizes the position faults of
+both fault datasets (m; default 2-5 cm); ``--fit_check`` also runs Fast on the first ``--trials`` training
+scenes (its keyframe error there, in the Fast row's figures: does it fit its own demonstrations?).
 
 Example (what docs/keyframe_tasks.md reports)::
 
@@ -190,6 +193,45 @@ def rollout_figures(log: Path, n_episodes: int, image_size: int, threshold: floa
     }
 
 
+def expert_figures(log: Path, image_size: int) -> dict[str, object]:
+    """The Fast-then-Experts row's expert figures per task, from its rollout log.
+
+    Grasps the expert placed and found none for, pulls it aimed; how far it moved the fast system's grasp and
+    how far its grasp was from the demonstrator's grasp keyframe (cm, median; privileged, read after the run).
+    """
+    import numpy as np
+
+    from lerobot_scvla.policy.keyframe_experts import EXPERT_GRASP, EXPERT_PULL, GRASP_MOVE, NO_GRASP, NO_PULL
+    from lerobot_scvla.rollout_log import PolicyAttemptRecord, read_records
+    from lerobot_scvla.sim.keyframe_tasks.codec import encode_keyframe
+    from lerobot_scvla.sim.keyframe_tasks.keyframe_world import demonstrator_keyframes
+    from lerobot_scvla.sim.keyframe_tasks.visuals import front_camera_matrices
+
+    records = [r for r in read_records(log) if isinstance(r, PolicyAttemptRecord)]
+    out: dict[str, object] = {}
+    for task in TASK_NAMES:
+        mine = [r for r in records if r.category == task]
+        if not any(r.expert_calls for r in mine):
+            continue
+        _, ext = front_camera_matrices(image_size, task)
+        grasps = [r for r in mine if r.decision == EXPERT_GRASP]
+        errors = []
+        for r in grasps:
+            plan = demonstrator_keyframes(task, r.scene_index)
+            target = next(encode_keyframe(k, "camera", ext) for k in plan if k.label == "grasp")
+            errors.append(float(np.linalg.norm(np.asarray(r.pose[:3]) - target[:3])))
+        moved = [r.scores[GRASP_MOVE] for r in mine if GRASP_MOVE in r.scores]
+        out[task] = {
+            "grasps_placed": len(grasps),
+            "no_grasp_found": sum(r.decision == NO_GRASP for r in mine),
+            "pulls_aimed": sum(r.decision == EXPERT_PULL for r in mine),
+            "no_pull_direction": sum(r.decision == NO_PULL for r in mine),
+            "grasp_moved_cm_median": round(100 * float(np.median(moved)), 1) if moved else None,
+            "grasp_error_cm_median": round(100 * float(np.median(errors)), 1) if errors else None,
+        }
+    return out
+
+
 def _first_corrections(records: list, plans: dict) -> list[tuple[float, float]]:
     """The first correction of each episode: its rejected keyframe's and its own distance (m) to the target.
 
@@ -243,6 +285,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--results_file", default=None)
     parser.add_argument("--slow", action="store_true", help="SC-VLA on the keyframe faults; + Fast+Slow")
     parser.add_argument("--max_corrections", type=int, default=3, help="the Fast + Slow row's, per episode")
+    parser.add_argument("--experts", action="store_true",
+                        help="also the Fast-then-Experts row (the grasp expert)")  # fmt: skip
     parser.add_argument("--reuse_checkpoints", action="store_true", help="rerun: keep trained checkpoints")
     parser.add_argument("--scvla_arg", action="append", default=[], help="a lerobot-train flag for SC-VLA")
     parser.add_argument("--fit_check", action="store_true",
@@ -314,12 +358,27 @@ def main(argv: list[str] | None = None) -> int:
         rows.append((run, {"policy": "the same checkpoint with the slow system after every keyframe",
                            "corrections": f"up to {args.max_corrections} per episode (model's own keyframe)",
                            "budget": scvla_budget}))  # fmt: skip
+    if args.experts:
+        log = out / "scvla_fast_then_experts_rollout.jsonl"
+        log.unlink(missing_ok=True)
+        fte_args = [f"--policy.path={scvla}", "--policy.ablations.slow_system=fast_then_experts",
+                    "--policy.experts.name=grasp", f"--policy.slow.max_corrections={args.max_corrections}",
+                    f"--policy.rollout_log={log}"]  # fmt: skip
+        run = evaluate("scvla_fast_then_experts", fte_args, out, args.trials, args.image_size, args.seed)
+        run.figures = {**rollout_figures(log, run.n_episodes, args.image_size),
+                       "experts": expert_figures(log, args.image_size)}  # fmt: skip
+        rows.append((run, {"policy": "the same checkpoint's keyframes; each grasp it answers placed, and the "
+                                     "pull after it aimed, by the grasp expert; no detection",
+                           "experts": "grasp (env depth: a grasp within 12 cm of the fast one, its pre-grasp "
+                                      "6 cm back; the pull 6 cm along the surface normal)",
+                           "budget": scvla_budget}))  # fmt: skip
     rows.append(
         (evaluate("demonstrator", ["--policy.type=scvla_demonstrator"], out, args.trials, args.image_size,
                   args.seed),
          {"policy": "scripted demonstrator (privileged oracle)", "note": "reads the task's ground truth"})
     )  # fmt: skip
     names = {"act": "ACT", "scvla_fast": "SC-VLA Fast", "scvla_fast_slow": "SC-VLA Fast + Slow",
+             "scvla_fast_then_experts": "SC-VLA Fast-then-Experts",
              "demonstrator": "Demonstrator (oracle)"}  # fmt: skip
     runs = []
     for run, settings in rows:

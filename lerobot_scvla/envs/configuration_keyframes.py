@@ -65,6 +65,8 @@ class SapienKeyframesEnvConfig(EnvConfig):
         pose_frame: ``camera`` (the camera's OpenCV frame, as ``sapien_articulated``) or ``world``: the
             frame of the action's pose and of the state.
         speed: the tool's speed along each keyframe's straight line (m/s).
+        depth: also give the front camera's depth (``observation.images.depth``, metres, the gripper masked
+            out) for depth experts such as the grasp expert (``--policy.experts.name=grasp``).
     """
 
     task: str = ALL_TASKS
@@ -74,6 +76,7 @@ class SapienKeyframesEnvConfig(EnvConfig):
     max_keyframes: int = 0
     pose_frame: str = "camera"
     speed: float = CONTACT_SPEED
+    depth: bool = True
     features: dict[str, PolicyFeature] = field(default_factory=dict)
     features_map: dict[str, str] = field(default_factory=dict)
 
@@ -117,6 +120,9 @@ class SapienKeyframesEnvConfig(EnvConfig):
             keys.RAW_KEYFRAME_INDEX: keys.OBS_KEYFRAME_INDEX,
             keys.RAW_KEYFRAME_MAX: keys.OBS_KEYFRAME_MAX,
         }
+        if self.depth:
+            self.features[keys.RAW_DEPTH] = PolicyFeature(type=FeatureType.VISUAL, shape=(*size, 1))
+            self.features_map[keys.RAW_DEPTH] = keys.DEPTH
 
     @property
     def tasks(self) -> list[str]:
@@ -135,6 +141,7 @@ class SapienKeyframesEnvConfig(EnvConfig):
             "image_size": self.image_size,
             "pose_frame": self.pose_frame,
             "speed": self.speed,
+            "depth": self.depth,
         }
 
     def create_envs(self, n_envs: int, use_async_envs: bool = False) -> dict[str, dict[int, Any]]:
@@ -144,5 +151,7 @@ class SapienKeyframesEnvConfig(EnvConfig):
         return create_keyframe_envs(self, n_envs, use_async_envs)
 
     def get_env_processors(self) -> tuple[PolicyProcessorPipeline, PolicyProcessorPipeline]:
-        """Identity pipelines: ``lerobot-eval``'s renaming already gives the keys above."""
-        return PolicyProcessorPipeline(steps=[]), PolicyProcessorPipeline(steps=[])
+        """Moves lerobot-eval's depth onto the dataset's key (:class:`SapienObservationStep`)."""
+        from lerobot_scvla.envs.processor import SapienObservationStep
+
+        return PolicyProcessorPipeline(steps=[SapienObservationStep()]), PolicyProcessorPipeline(steps=[])

@@ -54,6 +54,7 @@ class SapienKeyframesEnv(gym.Env):
         max_keyframes: keyframes per episode (0: the demonstrator's count + the margin).
         pose_frame: ``camera`` | ``world``: the frame of the action's pose and the state.
         speed: the tool's speed along each straight line (m/s).
+        depth: also observe the front camera's depth (``depth``, ``(H, W, 1)`` metres, the gripper masked).
         slot: which process-wide render world to use (the sub-env's index in its vector env).
         world: a world to use instead (tests pass a physics-only one; its images are black).
     """
@@ -68,6 +69,7 @@ class SapienKeyframesEnv(gym.Env):
         max_keyframes: int = 0,
         pose_frame: str = "camera",
         speed: float = CONTACT_SPEED,
+        depth: bool = True,
         slot: int = 0,
         world: KeyframeWorld | None = None,
     ) -> None:
@@ -78,28 +80,31 @@ class SapienKeyframesEnv(gym.Env):
         self.seed_base = SPLIT_SEED_BASE[split]
         self.max_keyframes = task_budget(task, max_keyframes)
         self.pose_frame, self.speed, self.slot = check_frame(pose_frame), speed, slot
+        self.depth = depth
         self._max_episode_steps = self.max_keyframes  # read by lerobot-eval through env.call
         self.render_mode = "rgb_array"
         h = w = image_size
         vec = lambda *shape: spaces.Box(-np.inf, np.inf, shape, np.float32)  # noqa: E731
-        self.observation_space = spaces.Dict(
-            {
-                keys.PIXELS: spaces.Dict({keys.PIXELS_FRONT: spaces.Box(0, 255, (h, w, 3), np.uint8)}),
-                keys.RAW_STATE_PLACEHOLDER: vec(KEYFRAME_ACTION_DIM),
-                keys.RAW_INTRINSICS: vec(9),
-                keys.RAW_EXTRINSICS: vec(12),
-                keys.RAW_KEYFRAME_TASK: vec(1),
-                keys.RAW_KEYFRAME_SEED: vec(1),
-                keys.RAW_KEYFRAME_INDEX: vec(1),
-                keys.RAW_KEYFRAME_MAX: vec(1),
-            }
-        )
+        space = {
+            keys.PIXELS: spaces.Dict({keys.PIXELS_FRONT: spaces.Box(0, 255, (h, w, 3), np.uint8)}),
+            keys.RAW_STATE_PLACEHOLDER: vec(KEYFRAME_ACTION_DIM),
+            keys.RAW_INTRINSICS: vec(9),
+            keys.RAW_EXTRINSICS: vec(12),
+            keys.RAW_KEYFRAME_TASK: vec(1),
+            keys.RAW_KEYFRAME_SEED: vec(1),
+            keys.RAW_KEYFRAME_INDEX: vec(1),
+            keys.RAW_KEYFRAME_MAX: vec(1),
+        }
+        if depth:
+            space[keys.RAW_DEPTH] = spaces.Box(0.0, np.inf, (h, w, 1), np.float32)
+        self.observation_space = spaces.Dict(space)
         self.action_space = spaces.Box(-np.inf, np.inf, (KEYFRAME_ACTION_DIM,), np.float32)
         self._world = world
         self._task_seed = -1
         self._next_index = 0
         self._keyframe = 0
         self._rgb: NDArray[np.uint8] | None = None
+        self._depth: NDArray[np.float32] | None = None
         self._success = False
 
     # ---------------------------------------------------------------------------------------------- world
@@ -140,7 +145,7 @@ class SapienKeyframesEnv(gym.Env):
         world = self.world()
         world.load(self.task_name, task_seed, owner=self)
         self._keyframe, self._success = 0, False
-        self._rgb = world.render()
+        self._rgb, self._depth = world.render_views()
         return self._observation(), self._info(arrived=True, stopped=False)
 
     def step(self, action: NDArray[np.floating]) -> tuple[dict[str, Any], float, bool, bool, dict[str, Any]]:
@@ -157,7 +162,7 @@ class SapienKeyframesEnv(gym.Env):
             arrived = world.execute(keyframe)
             self._keyframe += 1
             self._success = world.success()
-            self._rgb = world.render()
+            self._rgb, self._depth = world.render_views()
         terminated = self._success or stopped
         truncated = not terminated and self._keyframe >= self.max_keyframes
         return self._observation(), float(self._success), terminated, truncated, self._info(arrived, stopped)
@@ -176,7 +181,7 @@ class SapienKeyframesEnv(gym.Env):
     def _observation(self) -> dict[str, Any]:
         world = self.world()
         scalar = lambda v: np.array([v], dtype=np.float32)  # noqa: E731
-        return {
+        obs = {
             keys.PIXELS: {keys.PIXELS_FRONT: self.render()},
             keys.RAW_STATE_PLACEHOLDER: world.state(self.pose_frame),
             keys.RAW_INTRINSICS: world.intrinsics.reshape(-1).astype(np.float32),
@@ -186,6 +191,10 @@ class SapienKeyframesEnv(gym.Env):
             keys.RAW_KEYFRAME_INDEX: scalar(self._keyframe),
             keys.RAW_KEYFRAME_MAX: scalar(self.max_keyframes),
         }
+        if self.depth:
+            size = (self.image_size, self.image_size, 1)
+            obs[keys.RAW_DEPTH] = self._depth if self._depth is not None else np.zeros(size, np.float32)
+        return obs
 
     def _info(self, arrived: bool, stopped: bool) -> dict[str, Any]:
         return {

@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 from lerobot_scvla import keys
 
-EXPERTS = ("depth", "repeat", "learned")
+EXPERTS = ("depth", "repeat", "learned", "grasp")
 """The names :func:`lerobot_scvla.experts.factory.make_expert` knows (``--policy.experts.name``)."""
 
 DEPTH_UNITS = ("m", "mm")
@@ -19,8 +19,10 @@ class ExpertsConfig:
     Attributes:
         name: the expert, one of :data:`EXPERTS`: ``depth`` (the geometric depth-surface stand-in), ``repeat``
             (the failed pose again) or ``learned`` (the learned position expert, the reasoning expert and the
-            point-cloud rotation expert, from ``path``).
+            point-cloud rotation expert, from ``path``) or ``grasp`` (a two-finger grasp near the given one,
+            from depth: the keyframe tasks' Fast-then-Experts row, :mod:`lerobot_scvla.experts.grasp`).
         radius: ring spacing of the depth expert's candidate contact points, as a fraction of the image width.
+        grasp_radius: how far (m) the ``grasp`` expert may move a grasp across its approach.
         path: the ``learned`` expert's folder (a position-expert checkpoint, optionally with
             ``experts.json``; :mod:`lerobot_scvla.experts.learned`).
         depth_key: the depth image the experts read.
@@ -31,6 +33,7 @@ class ExpertsConfig:
 
     name: str = "depth"
     radius: float = 0.06
+    grasp_radius: float = 0.12
     path: str = ""
     depth_key: str = keys.DEPTH
     depth_unit: str = "m"
@@ -41,5 +44,7 @@ class ExpertsConfig:
             raise ValueError(f"--policy.experts.name={self.name!r} is not one of {', '.join(EXPERTS)}.")
         if self.depth_unit not in DEPTH_UNITS:
             raise ValueError(f"--policy.experts.depth_unit must be 'm' or 'mm', got {self.depth_unit!r}.")
+        if self.grasp_radius <= 0:
+            raise ValueError(f"--policy.experts.grasp_radius must be > 0 (m), got {self.grasp_radius}.")
         if self.radius <= 0:
             raise ValueError(f"--policy.experts.radius must be > 0, got {self.radius}.")

@@ -2,6 +2,7 @@
 
 * ``depth``: :class:`~lerobot_scvla.experts.geometric.DepthSurfaceExpert` (``--policy.experts.radius``);
 * ``repeat``: :class:`~lerobot_scvla.experts.geometric.RepeatExpert`;
+* ``grasp``: :class:`~lerobot_scvla.experts.grasp.GraspExpert` (``--policy.experts.grasp_radius``);
 * ``learned``: :class:`~lerobot_scvla.experts.learned.LearnedExpert`, the learned position expert, the
   reasoning expert and the point-cloud rotation expert, loaded from ``--policy.experts.path``.
 """
@@ -26,6 +27,10 @@ def make_expert(config: ExpertsConfig) -> Expert:
         return DepthSurfaceExpert(radius=config.radius)
     if config.name == "repeat":
         return RepeatExpert()
+    if config.name == "grasp":
+        from lerobot_scvla.experts.grasp import GraspExpert
+
+        return GraspExpert(radius=config.grasp_radius)
     if config.name == "learned":
         from lerobot_scvla.experts.learned import LearnedExpert
 

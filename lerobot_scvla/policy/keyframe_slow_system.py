@@ -12,8 +12,8 @@ from wherever the failed one left the part.
 
 Each correction spends one keyframe of the episode's budget (the env's ``keyframe.max``: the demonstrator's
 count + 3). ``--policy.slow.max_corrections`` caps the corrections per episode; with ``0`` the policy is the
-fast system alone on the same budget (the equal-budget Fast row). No expert is asked: which experts serve a
-two-finger grasp is not settled (docs/contracts.md).
+fast system alone on the same budget (the equal-budget Fast row). No expert is asked here; the grasp expert
+serves the Fast-then-Experts row (:mod:`lerobot_scvla.policy.keyframe_experts`).
 """
 
 from __future__ import annotations
@@ -41,12 +41,20 @@ class KeyframeMemory:
     Attributes:
         front: the view the last keyframe started from (the model's image tensor), or ``None``.
         action: the last keyframe sent, normalized (the pose and the gripper), or ``None``.
-        corrections: corrections sent so far this episode.
+        corrections: corrections sent so far this episode (with Fast-then-Experts: the expert's grasps).
+        pending: a keyframe to send next, as it is (Fast-then-Experts: the expert's grasp after its
+            pre-grasp), or ``None``.
+        offset: while a part placed by the expert is held, how far (scene units) the fast system's keyframes
+            move with it, or ``None``.
+        held: the expert's grasp (scene units) until the keyframe after it (the pull), or ``None``.
     """
 
     front: torch.Tensor | None = None
     action: NDArray[np.float64] | None = None
     corrections: int = 0
+    pending: NDArray[np.float64] | None = None
+    offset: NDArray[np.float64] | None = None
+    held: NDArray[np.float64] | None = None
 
     def observed(self, obs: SlowObservation, front: torch.Tensor) -> SlowObservation:
         """``obs`` with the view before the last keyframe, the view now (``front``) and the keyframe sent.

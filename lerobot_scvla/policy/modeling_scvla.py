@@ -53,7 +53,7 @@ from lerobot_scvla.policy.decoding import (
 from lerobot_scvla.policy.distillation import ReferenceModel, distillation_loss
 from lerobot_scvla.policy.ema import ParameterEMA
 from lerobot_scvla.policy.ewc import EWCPenalty
-from lerobot_scvla.policy.keyframe_slow_system import KeyframeMemory, keyframe_slow_system
+from lerobot_scvla.policy.keyframe_decisions import decide_keyframe
 from lerobot_scvla.policy.processor_steps import PROMPTS
 from lerobot_scvla.policy.processor_tokenizer import (
     ANSWER_GENERATED,
@@ -414,7 +414,7 @@ class SCVLAPolicy(PreTrainedPolicy):
         """Clears the per-episode slow-system state (LeRobot calls it when envs reset)."""
         self._episodes: dict[int, EpisodeState] = {}
         self._fast_gripper: dict[int, float] = {}
-        self._keyframes: dict[int, KeyframeMemory] = {}
+        self.keyframe_memory: dict[int, Any] = {}  # env -> keyframe_slow_system.KeyframeMemory
 
     def episode_state(self, env_index: int) -> EpisodeState | None:
         """The slow system's memory of env ``env_index``'s episode (``None`` before its first attempt)."""
@@ -479,7 +479,7 @@ class SCVLAPolicy(PreTrainedPolicy):
         if attempt <= 0 or i not in self._episodes:
             self._episodes[i] = EpisodeState()
         if attempt <= 0:
-            pose, system = self._fast_pose(batch, i, trace), "fast"
+            pose, system = self.fast_pose(batch, i, trace), "fast"
         else:
             decision = self.slow_system.step(self.slow_observation(batch, i, attempt), self._episodes[i])
             trace.decision = decision.reason
@@ -492,33 +492,8 @@ class SCVLAPolicy(PreTrainedPolicy):
         return pose
 
     def _decide_keyframe(self, batch: dict[str, Any], i: int) -> np.ndarray:
-        """Env ``i``'s next keyframe: the correction of a rejected keyframe, else the fast one.
-
-        See :mod:`lerobot_scvla.policy.keyframe_slow_system` (which raises for another slow system).
-        """
-        start = time.perf_counter()
-        index = batch_int(batch.get(keys.OBS_KEYFRAME_INDEX), i, 0)
-        trace = self.slow_system.begin()
-        memory = self._keyframes.get(i)
-        if index <= 0 or memory is None:
-            memory = self._keyframes[i] = KeyframeMemory()
-        front = batch[self.config.front_key][i]
-        action, system = None, "fast"
-        if memory.front is not None and memory.action is not None and self.config.slow.max_corrections > 0:
-            checker = keyframe_slow_system(self.slow_system, self.config.ablations.slow_system)
-            obs = memory.observed(self.slow_observation(batch, i, attempt=index), front)
-            decision = checker.after_keyframe(obs, memory)
-            trace.decision = decision.reason
-            if decision.action is not None:
-                action, system = decision.action, self.slow_system.name
-        if action is None:
-            reason = trace.decision
-            action = self._fast_pose(batch, i, trace, spent=memory.corrections)
-            trace.decision = f"{reason}; fast keyframe" if reason else trace.decision
-        memory.front, memory.action = front.detach().clone(), np.asarray(action, np.float64).copy()
-        if self.rollout_log is not None:
-            self.rollout_log.record(batch, i, index, system, trace, action, time.perf_counter() - start)
-        return action
+        """Env ``i``'s next keyframe (:func:`lerobot_scvla.policy.keyframe_decisions.decide_keyframe`)."""
+        return decide_keyframe(self, batch, i)
 
     def _check_attempt_budget(self, budget: int) -> None:
         corrections = self.config.slow.max_corrections
@@ -528,7 +503,7 @@ class SCVLAPolicy(PreTrainedPolicy):
                 f"(attempt.max={budget}: at most {budget - 1}); lower it or raise --env.max_attempts."
             )
 
-    def _fast_pose(self, batch: dict[str, Any], i: int, trace: SlowTrace, spent: int = 0) -> np.ndarray:
+    def fast_pose(self, batch: dict[str, Any], i: int, trace: SlowTrace, spent: int = 0) -> np.ndarray:
         """The fast system: the pose prompt about the front image, answered greedily."""
         text, ids = self._fast_prompt(batch, i, spent)
         images = self.family_images(batch, prompts.FAST, i) or []

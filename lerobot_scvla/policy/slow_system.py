@@ -493,6 +493,10 @@ def make_slow_system(config: SCVLAConfig, model: PromptModel, expert: Expert) ->
         return OracleGatedSlowSystem(model, expert, settings)
     if name == FAST_RESAMPLE:
         return FastResampleSlowSystem(model, settings)
+    if name == FAST_THEN_EXPERTS and settings.keyframes:
+        from lerobot_scvla.policy.keyframe_experts import KeyframeFastThenExperts
+
+        return KeyframeFastThenExperts(expert, settings)
     if name == FAST_THEN_EXPERTS:
         return FastThenExpertsSlowSystem(expert, settings)
     raise ValueError(f"Unknown slow system {name!r}; known: {', '.join(SLOW_SYSTEMS)}.")

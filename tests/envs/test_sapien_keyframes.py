@@ -72,7 +72,12 @@ def test_config_defaults_features_and_budgets():
     }
     one = SapienKeyframesEnvConfig(task="close_box", max_keyframes=4, pose_frame="world", split="train")
     assert one.tasks == ["close_box"] and one.budget("close_box") == 4
-    assert one.gym_kwargs == {"split": "train", "image_size": 128, "pose_frame": "world", "speed": 0.1}
+    assert one.gym_kwargs == {
+        "split": "train", "image_size": 128, "pose_frame": "world", "speed": 0.1, "depth": True
+    }  # fmt: skip
+    assert cfg.features[keys.RAW_DEPTH].shape == (128, 128, 1) and cfg.features_map[keys.RAW_DEPTH] == keys.DEPTH
+    flat = SapienKeyframesEnvConfig(depth=False)
+    assert keys.RAW_DEPTH not in flat.features and not flat.gym_kwargs["depth"]
 
 
 def test_configs_registered_and_parse_like_the_cli():

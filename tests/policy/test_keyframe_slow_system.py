@@ -115,7 +115,7 @@ def test_the_policy_checks_each_keyframe_after_it_ran_and_spends_the_budget_on_c
     model = _Family(detect="no", cause="position")
     fast_calls = []
     policy.slow_system = KeyframeSlowSystem(model, RepeatExpert(), SlowSettings.from_config(cfg))
-    policy._fast_pose = lambda b, i, t, spent: fast_calls.append((i, spent)) or np.append(np.zeros(9), 1.0)
+    policy.fast_pose = lambda b, i, t, spent: fast_calls.append((i, spent)) or np.append(np.zeros(9), 1.0)
     policy.reset()
 
     def batch(index: int, shade: float) -> dict:
@@ -156,7 +156,7 @@ def test_keyframe_tasks_refuse_another_slow_system():
     cfg.input_features = {cfg.front_key: PolicyFeature(type=FeatureType.VISUAL, shape=(3, 32, 32))}
     cfg.output_features = {"action": PolicyFeature(type=FeatureType.ACTION, shape=(10,))}
     policy = SCVLAPolicy(cfg)
-    policy._fast_pose = lambda batch, i, trace, spent: np.append(np.zeros(9), 1.0)
+    policy.fast_pose = lambda batch, i, trace, spent: np.append(np.zeros(9), 1.0)
     policy.reset()
     batch = {cfg.front_key: torch.zeros(1, 3, 32, 32), "task": ["close the box"],
              POSE_OFFSET: torch.zeros(1, 9), POSE_SCALE: torch.ones(1, 9)}  # fmt: skip

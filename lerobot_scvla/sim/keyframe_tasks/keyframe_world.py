@@ -36,6 +36,7 @@ from lerobot_scvla.sim.keyframe_tasks.visuals import (
     camera_view,
     front_camera_matrices,
     look_at,
+    read_depth,
     take_rgb,
 )
 
@@ -140,9 +141,20 @@ class KeyframeWorld:
 
     def render(self) -> NDArray[np.uint8]:
         """The front camera's view now (``(H, W, 3)`` uint8; black in a physics-only world)."""
+        return self.render_views()[0]
+
+    def render_views(self) -> tuple[NDArray[np.uint8], NDArray[np.float32]]:
+        """The front camera's colour ``(H, W, 3)`` and depth ``(H, W, 1)`` (m) now, from one picture.
+
+        The gripper's own pixels read depth 0 (masked out, as a real robot does by its kinematics), so a
+        depth expert sees the scene and not the fingers. A physics-only world gives black and zeros.
+        """
         if not self.render_enabled:
-            return np.zeros((self.image_size, self.image_size, 3), dtype=np.uint8)
-        return take_rgb(self.scene, self.camera)
+            size = (self.image_size, self.image_size)
+            return np.zeros((*size, 3), dtype=np.uint8), np.zeros((*size, 1), dtype=np.float32)
+        rgb = take_rgb(self.scene, self.camera)
+        gripper = {link.entity.per_scene_id for link in self.gripper.articulation.get_links()}
+        return rgb, read_depth(self.camera, gripper)
 
 
 _WORLDS: dict[tuple[int, int], KeyframeWorld] = {}

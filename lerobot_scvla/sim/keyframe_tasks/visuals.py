@@ -144,6 +144,24 @@ def take_rgb(scene: Any, camera: Any) -> NDArray[np.uint8]:
     return (np.clip(rgba[..., :3], 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
 
 
+def read_depth(camera: Any, exclude: set[int] | None = None) -> NDArray[np.float32]:
+    """The ``(H, W, 1)`` depth of the camera's last picture (:func:`take_rgb` takes it); 0: nothing hit.
+
+    Depth is metres along the optical axis (the OpenCV z of :func:`front_camera_matrices`).
+
+    Args:
+        camera: the camera, after ``take_picture``.
+        exclude: per-scene entity ids whose pixels read 0 (the robot's own gripper: a real robot masks
+            itself out of its depth by its kinematics).
+    """
+    position = camera.get_picture("Position")
+    depth = np.where(position[..., 3] < 1.0, -position[..., 2], 0.0).astype(np.float32)
+    if exclude:
+        ids = camera.get_picture("Segmentation")[..., 1].astype(np.int64)
+        depth[np.isin(ids, sorted(exclude))] = 0.0
+    return depth[..., None]
+
+
 __all__ = [
     "BASE_COLOUR",
     "CAMERA_EYE",
@@ -161,5 +179,6 @@ __all__ = [
     "camera_matrices",
     "front_camera_matrices",
     "look_at",
+    "read_depth",
     "take_rgb",
 ]

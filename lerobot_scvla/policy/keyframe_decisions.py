@@ -1,0 +1,74 @@
+"""One keyframe decision of the SC-VLA policy on keyframe tasks (a 7-DoF action, ``sapien_keyframes``).
+
+:func:`decide_keyframe` is :meth:`SCVLAPolicy.select_action`'s keyframe half: the fast system gives keyframe
+0; after every later keyframe the slow system it was built with decides (the self-correcting one:
+:mod:`~lerobot_scvla.policy.keyframe_slow_system`; the Fast-then-Experts row:
+:mod:`~lerobot_scvla.policy.keyframe_experts`), and every decision goes to the rollout log.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+
+from lerobot_scvla import keys
+from lerobot_scvla.policy.keyframe_experts import FAST, KeyframeFastThenExperts
+from lerobot_scvla.policy.keyframe_slow_system import KeyframeMemory, keyframe_slow_system
+from lerobot_scvla.policy.rollout_logging import batch_int
+
+if TYPE_CHECKING:
+    from lerobot_scvla.policy.modeling_scvla import SCVLAPolicy
+
+
+def decide_keyframe(policy: SCVLAPolicy, batch: dict[str, Any], i: int) -> np.ndarray:
+    """Env ``i``'s next keyframe, normalized (the pose and the gripper).
+
+    Args:
+        policy: the policy (its slow system, fast system, per-env keyframe memory and rollout log).
+        batch: the pre-processed observation batch.
+        i: the env's row.
+    """
+    start = time.perf_counter()
+    index = batch_int(batch.get(keys.OBS_KEYFRAME_INDEX), i, 0)
+    trace = policy.slow_system.begin()
+    memory = policy.keyframe_memory.get(i)
+    if index <= 0 or memory is None:
+        memory = policy.keyframe_memory[i] = KeyframeMemory()
+    front = batch[policy.config.front_key][i]
+
+    def fast() -> np.ndarray:
+        return policy.fast_pose(batch, i, trace, spent=memory.corrections)
+
+    if isinstance(policy.slow_system, KeyframeFastThenExperts):
+        obs = policy.slow_observation(batch, i, attempt=index)
+        action, system = policy.slow_system.next_keyframe(obs, memory, fast)
+    else:
+        action, system = _checked_keyframe(policy, batch, i, index, memory, fast)
+    memory.front, memory.action = front.detach().clone(), np.asarray(action, np.float64).copy()
+    if policy.rollout_log is not None:
+        policy.rollout_log.record(batch, i, index, system, trace, action, time.perf_counter() - start)
+    return action
+
+
+def _checked_keyframe(
+    policy: SCVLAPolicy, batch: dict[str, Any], i: int, index: int, memory: KeyframeMemory, fast: Any
+) -> tuple[np.ndarray, str]:
+    """The correction of a rejected keyframe, else the fast one (the self-correcting slow system)."""
+    trace = policy.slow_system.trace
+    if memory.front is not None and memory.action is not None and policy.config.slow.max_corrections > 0:
+        checker = keyframe_slow_system(policy.slow_system, policy.config.ablations.slow_system)
+        front = batch[policy.config.front_key][i]
+        obs = memory.observed(policy.slow_observation(batch, i, attempt=index), front)
+        decision = checker.after_keyframe(obs, memory)
+        trace.decision = decision.reason
+        if decision.action is not None:
+            return decision.action, policy.slow_system.name
+    reason = trace.decision
+    action = fast()
+    trace.decision = f"{reason}; fast keyframe" if reason else trace.decision
+    return action, FAST
+
+
+__all__ = ["decide_keyframe"]
