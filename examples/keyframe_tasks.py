@@ -196,12 +196,19 @@ def rollout_figures(log: Path, n_episodes: int, image_size: int, threshold: floa
 def expert_figures(log: Path, image_size: int) -> dict[str, object]:
     """The Fast-then-Experts row's expert figures per task, from its rollout log.
 
-    Grasps the expert placed and found none for, pulls it aimed; how far it moved the fast system's grasp and
-    how far its grasp was from the demonstrator's grasp keyframe (cm, median; privileged, read after the run).
+    Grasps the expert placed and found none for, pulls it sent and could not aim; how far it moved the fast
+    system's grasp and how far its grasp was from the demonstrator's grasp keyframe (cm, median; privileged,
+    read after the run).
     """
     import numpy as np
 
-    from lerobot_scvla.policy.keyframe_experts import EXPERT_GRASP, EXPERT_PULL, GRASP_MOVE, NO_GRASP, NO_PULL
+    from lerobot_scvla.policy.keyframe_experts import (
+        EXPERT_GRASP,
+        EXPERT_PULL,
+        GRASP_MOVE,
+        NO_GRASP,
+        PULL_AIMED,
+    )
     from lerobot_scvla.rollout_log import PolicyAttemptRecord, read_records
     from lerobot_scvla.sim.keyframe_tasks.codec import encode_keyframe
     from lerobot_scvla.sim.keyframe_tasks.keyframe_world import demonstrator_keyframes
@@ -225,7 +232,7 @@ def expert_figures(log: Path, image_size: int) -> dict[str, object]:
             "grasps_placed": len(grasps),
             "no_grasp_found": sum(r.decision == NO_GRASP for r in mine),
             "pulls_aimed": sum(r.decision == EXPERT_PULL for r in mine),
-            "no_pull_direction": sum(r.decision == NO_PULL for r in mine),
+            "no_pull_direction": sum(r.scores.get(PULL_AIMED) == 0.0 for r in mine),
             "grasp_moved_cm_median": round(100 * float(np.median(moved)), 1) if moved else None,
             "grasp_error_cm_median": round(100 * float(np.median(errors)), 1) if errors else None,
         }

@@ -7,9 +7,10 @@ first keyframe of an episode never is one: the push tasks close the gripper on t
 to the expert as the grasp it meant, and the expert's best grasp near it is sent instead, after a pre-grasp
 :data:`PRE_GRASP_DISTANCE` back along its approach with the fingers open (so the fingers arrive along the
 approach, not sideways through the part; it spends one keyframe of the episode's budget). While the part is
-held, the first keyframe after the grasp is the expert's pull (:meth:`GraspExpert.pull`: its stroke along
-the outward normal of the surface the part sticks out of, the grasp's orientation, the fast keyframe's gripper
-command); where depth gives no direction, and for later keyframes while the part is held, the fast system's
+held, the first keyframe after the grasp is the expert's pull (:meth:`GraspExpert.pull`, aimed from the view
+the grasp was placed in, before the fingers hide the surface around the part: its stroke along the outward
+normal of the surface the part sticks out of, the grasp's orientation, the fast keyframe's gripper command);
+where depth gives no direction, and for later keyframes while the part is held, the fast system's
 keyframes move by the grasp's offset (it meant them for the part where it thought it was), until one opens
 the gripper (the release). Where the expert finds no grasp, the fast
 keyframe is sent as it is. What the model adds to the expert is every keyframe but the grasp's point: the
@@ -43,12 +44,15 @@ EXPERT_PRE_GRASP, EXPERT_GRASP, EXPERT_PULL = (
     "the expert's grasp",
     "the expert's pull",
 )
-NO_GRASP, NO_PULL = "fast grasp (the expert found none)", "no pull direction"
+NO_GRASP = "fast grasp (the expert found none)"
 MOVED_WITH_PART = "fast keyframe, moved with the held part"
 """The rollout log's decisions of the row (the trace's ``decision``)."""
 
 GRASP_MOVE = "grasp.moved_m"
 """The trace's score key of how far the expert moved the fast system's grasp (m)."""
+
+PULL_AIMED = "pull.aimed"
+"""The trace's score key (1 or 0) of whether depth gave the pull's direction when the grasp was placed."""
 
 
 def is_open(action: NDArray[np.float64]) -> bool:
@@ -85,14 +89,19 @@ class KeyframeFastThenExperts(FastThenExpertsSlowSystem):
         if not grasp or memory.corrections >= self.settings.max_corrections:
             return action, FAST
         meant = obs.normalizer.unnormalize(action[:POSE_DIM])
+        if pose_lib.is_stop(meant):  # no direction to grasp along
+            return action, FAST
         feedback = self.expert.propose(FailureCause.POSITION, obs, meant, 1)
         self.trace.expert_calls.extend(feedback.calls)
         if not len(feedback) or np.allclose(feedback.poses[0], meant):
             self.trace.decision = NO_GRASP
             return action, FAST
         placed = feedback.poses[0]
-        memory.offset, memory.held = placed[pose_lib.POINT] - meant[pose_lib.POINT], placed
+        memory.offset = placed[pose_lib.POINT] - meant[pose_lib.POINT]
+        # the pull is aimed now, while the fingers hide nothing of the surface around the part
+        memory.held = self.expert.pull(obs, placed) if isinstance(self.expert, GraspExpert) else None
         self.trace.scores[GRASP_MOVE] = float(np.linalg.norm(memory.offset))
+        self.trace.scores[PULL_AIMED] = float(memory.held is not None)
         memory.pending = np.append(obs.normalizer.normalize(placed), action[POSE_DIM])
         memory.corrections += 1
         pre = placed.copy()
@@ -105,14 +114,11 @@ class KeyframeFastThenExperts(FastThenExpertsSlowSystem):
         self, action: NDArray[np.float64], obs: SlowObservation, memory: KeyframeMemory
     ) -> NDArray[np.float64]:
         """The fast keyframe after the expert's grasp: the expert's pull first, then moved with the part."""
-        pull = None
-        if memory.held is not None and isinstance(self.expert, GraspExpert):
-            pull = self.expert.pull(obs, memory.held)
-            self.trace.decision = EXPERT_PULL if pull is not None else NO_PULL
-        offset, memory.held = memory.offset, None
+        pull, offset, memory.held = memory.held, memory.offset, None
         if is_open(action):  # the release: later keyframes are the fast system's own
             memory.offset = None
         if pull is not None:
+            self.trace.decision = EXPERT_PULL
             return np.append(obs.normalizer.normalize(pull), action[POSE_DIM:])
         self.trace.decision = MOVED_WITH_PART
         return self._moved(action, offset, obs)
@@ -140,7 +146,7 @@ __all__ = [
     "GRASP_MOVE",
     "MOVED_WITH_PART",
     "NO_GRASP",
-    "NO_PULL",
+    "PULL_AIMED",
     "PRE_GRASP_DISTANCE",
     "KeyframeFastThenExperts",
     "is_open",

@@ -46,7 +46,7 @@ class KeyframeMemory:
             pre-grasp), or ``None``.
         offset: while a part placed by the expert is held, how far (scene units) the fast system's keyframes
             move with it, or ``None``.
-        held: the expert's grasp (scene units) until the keyframe after it (the pull), or ``None``.
+        held: the expert's pull of the part it placed a grasp on (scene units), until it is sent, or ``None``.
     """
 
     front: torch.Tensor | None = None

@@ -75,7 +75,8 @@ def test_config_defaults_features_and_budgets():
     assert one.gym_kwargs == {
         "split": "train", "image_size": 128, "pose_frame": "world", "speed": 0.1, "depth": True
     }  # fmt: skip
-    assert cfg.features[keys.RAW_DEPTH].shape == (128, 128, 1) and cfg.features_map[keys.RAW_DEPTH] == keys.DEPTH
+    assert cfg.features[keys.RAW_DEPTH].shape == (128, 128, 1)
+    assert cfg.features_map[keys.RAW_DEPTH] == keys.DEPTH
     flat = SapienKeyframesEnvConfig(depth=False)
     assert keys.RAW_DEPTH not in flat.features and not flat.gym_kwargs["depth"]
 

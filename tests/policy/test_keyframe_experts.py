@@ -1,0 +1,171 @@
+"""The keyframe tasks' Fast-then-Experts row: the fast keyframes, each grasp and its pull by the expert."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+
+from lerobot_scvla.experts.base import ExpertFeedback
+from lerobot_scvla.experts.grasp import GraspExpert
+from lerobot_scvla.policy.keyframe_experts import (
+    EXPERT_GRASP,
+    EXPERT_PRE_GRASP,
+    EXPERT_PULL,
+    GRASP_MOVE,
+    MOVED_WITH_PART,
+    NO_GRASP,
+    PRE_GRASP_DISTANCE,
+    KeyframeFastThenExperts,
+)
+from lerobot_scvla.policy.keyframe_slow_system import KeyframeMemory
+from lerobot_scvla.policy.slow_system import PoseNormalizer, SlowObservation, SlowSettings
+from lerobot_scvla.rollout_log import ExpertCall
+
+UP, FORWARD = [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]
+OPEN, CLOSED = 1.0, -1.0
+SCALE, OFFSET = np.full(9, 2.0), np.full(9, 0.1)  # a pose normalization that is not the identity
+
+
+class _Expert(GraspExpert):
+    """A grasp expert with scripted answers: its grasp is 5 cm along +y of the meant one; pulls along -z."""
+
+    def __init__(self, grasp: bool = True, pull: bool = True):
+        super().__init__()
+        self.found, self.aims, self.asked = grasp, pull, []
+
+    def propose(self, cause, obs, failed_pose, n):
+        self.asked.append(np.asarray(failed_pose).copy())
+        if not self.found:
+            return ExpertFeedback(np.zeros((0, 9)), np.zeros(0))
+        placed = np.asarray(failed_pose, np.float64).copy()
+        placed[1] += 0.05
+        call = ExpertCall(expert="grasp", candidates=[placed.tolist()], scores=[-0.05], answered_by="grasp",
+                          seconds=0.0)  # fmt: skip
+        return ExpertFeedback(placed[None], np.array([-0.05]), [call])
+
+    def pull(self, obs, grasp):
+        if not self.aims:
+            return None
+        out = np.asarray(grasp, np.float64).copy()
+        out[2] -= self.stroke
+        return out
+
+
+def _obs() -> SlowObservation:
+    images = {"front": torch.zeros(3, 8, 8)}
+    return SlowObservation(
+        "take the usb stick out of the computer", images, None, PoseNormalizer(SCALE, OFFSET)
+    )
+
+
+def _keyframe(point, gripper: float) -> np.ndarray:
+    """A normalized keyframe of a point (scene units), the fixed orientation and a gripper command."""
+    return np.append(np.concatenate([point, UP, FORWARD]) * SCALE + OFFSET, gripper)
+
+
+def _scene(action: np.ndarray) -> np.ndarray:
+    return (action[:9] - OFFSET) / SCALE
+
+
+def _run(expert, answers, max_corrections=3):
+    """Sends the fast ``answers`` through the row as the policy does: what it sent, its decisions, scores."""
+    system = KeyframeFastThenExperts(expert, SlowSettings(keyframes=True, max_corrections=max_corrections))
+    memory, sent, decisions, scores, queue = KeyframeMemory(), [], [], [], list(answers)
+    while queue or memory.pending is not None:
+        trace = system.begin()
+        action, who = system.next_keyframe(_obs(), memory, lambda: queue.pop(0))
+        memory.action = action
+        sent.append((action, who))
+        decisions.append(trace.decision)
+        scores.append(dict(trace.scores))
+    return sent, decisions, scores, memory
+
+
+USB = [
+    _keyframe([0.0, 0.0, 0.6], OPEN),  # approach
+    _keyframe([0.0, 0.0, 0.7], OPEN),  # pre-grasp
+    _keyframe([0.0, 0.0, 0.8], CLOSED),  # the grasp
+    _keyframe([0.06, 0.0, 0.8], OPEN),  # the pull (released at its end)
+    _keyframe([0.06, 0.0, 0.7], OPEN),  # retreat
+]
+
+
+def test_the_grasp_gets_the_experts_pre_grasp_grasp_and_pull_then_the_fast_keyframes_again():
+    expert = _Expert()
+    sent, decisions, scores, memory = _run(expert, USB)
+    assert len(sent) == len(USB) + 1  # the pre-grasp spends one keyframe
+    np.testing.assert_allclose(expert.asked[0][:3], [0.0, 0.0, 0.8])  # the fast grasp, in scene units
+    pre, grasp, pull = (_scene(a) for a, _ in sent[2:5])
+    np.testing.assert_allclose(grasp[:3], [0.0, 0.05, 0.8], atol=1e-9)  # the expert's grasp ...
+    np.testing.assert_allclose(pre[:3], [0.0, 0.05, 0.8 - PRE_GRASP_DISTANCE], atol=1e-9)  # ... back along up
+    np.testing.assert_allclose(pull[:3], [0.0, 0.05, 0.8 - expert.stroke], atol=1e-9)  # the expert's pull
+    assert [a[9] for a, _ in sent[2:5]] == [OPEN, CLOSED, OPEN]  # open to arrive, close, the fast release
+    np.testing.assert_allclose(sent[5][0], USB[4])  # after the release: the fast retreat as it is
+    assert decisions[2:5] == [EXPERT_PRE_GRASP, EXPERT_GRASP, EXPERT_PULL]
+    assert [who for _, who in sent] == ["fast", "fast", *["fast_then_experts"] * 3, "fast"]
+    assert scores[2][GRASP_MOVE] == pytest.approx(0.05)
+    assert memory.corrections == 1 and memory.offset is None and memory.held is None
+
+
+def test_without_a_pull_direction_the_fast_keyframes_move_with_the_held_part():
+    sent, decisions, _, _ = _run(_Expert(pull=False), USB)
+    np.testing.assert_allclose(_scene(sent[4][0])[:3], [0.06, 0.05, 0.8], atol=1e-9)  # fast pull + offset
+    assert decisions[4] == MOVED_WITH_PART
+    np.testing.assert_allclose(sent[5][0], USB[4])
+
+
+def test_no_grasp_found_sends_the_fast_grasp_and_push_tasks_are_left_alone():
+    sent, decisions, _, _ = _run(_Expert(grasp=False), USB)
+    assert len(sent) == len(USB) and decisions[2] == NO_GRASP
+    for (action, _), fast in zip(sent, USB, strict=True):
+        np.testing.assert_allclose(action, fast)
+    push = [_keyframe([0.0, 0.0, 0.6], CLOSED), _keyframe([0.0, 0.0, 0.7], CLOSED)]  # closed from home on
+    expert = _Expert()
+    sent, _, _, _ = _run(expert, push)
+    assert not expert.asked and all(who == "fast" for _, who in sent)
+
+
+def test_max_corrections_caps_the_experts_grasps_and_a_stop_is_no_grasp():
+    expert = _Expert()
+    sent, _, _, _ = _run(expert, USB, max_corrections=0)
+    assert not expert.asked and len(sent) == len(USB)
+    stop = np.append(OFFSET, CLOSED)  # up exactly zero in scene units: the stop action
+    sent, _, _, _ = _run(expert, [USB[0], stop])
+    assert not expert.asked and sent[1][1] == "fast"
+
+
+def test_the_policy_builds_the_row_for_a_7dof_action_and_logs_its_keyframes(tmp_path):
+    from lerobot.configs.types import FeatureType, PolicyFeature
+
+    from lerobot_scvla import keys
+    from lerobot_scvla.policy.modeling_scvla import SCVLAPolicy
+    from lerobot_scvla.policy.processor_steps import POSE_OFFSET, POSE_SCALE
+    from lerobot_scvla.rollout_log import PolicyAttemptRecord, read_records
+    from tests.policy.conftest import small_config
+
+    log = tmp_path / "rollout.jsonl"
+    cfg = small_config(
+        gripper_action=True, ablations={"slow_system": "fast_then_experts"}, rollout_log=str(log)
+    )
+    cfg.experts.name = "grasp"
+    cfg.input_features = {cfg.front_key: PolicyFeature(type=FeatureType.VISUAL, shape=(3, 32, 32))}
+    cfg.output_features = {"action": PolicyFeature(type=FeatureType.ACTION, shape=(10,))}
+    policy = SCVLAPolicy(cfg)
+    assert isinstance(policy.slow_system, KeyframeFastThenExperts)
+    assert isinstance(policy.slow_system.expert, GraspExpert)
+    policy.slow_system.expert = _Expert()
+    pose = np.concatenate([np.zeros(3), UP, FORWARD])
+    answers = [np.append(pose, OPEN), np.append(pose, CLOSED), np.append(pose, OPEN)]
+    policy.fast_pose = lambda b, i, t, spent: answers.pop(0)
+    policy.reset()
+    sent = []
+    for index in range(4):
+        batch = {cfg.front_key: torch.zeros(1, 3, 32, 32), "task": ["take the usb stick out of the computer"],
+                 keys.OBS_KEYFRAME_INDEX: torch.tensor([[float(index)]]),
+                 POSE_OFFSET: torch.zeros(1, 9), POSE_SCALE: torch.ones(1, 9)}  # fmt: skip
+        sent.append(policy.select_action(batch)[0])
+    assert [float(a[9]) for a in sent] == [OPEN, OPEN, CLOSED, OPEN]  # open, pre-grasp, grasp, pull
+    records = [r for r in read_records(log) if isinstance(r, PolicyAttemptRecord)]
+    assert [r.decision for r in records][1:] == [EXPERT_PRE_GRASP, EXPERT_GRASP, EXPERT_PULL]
+    assert [c.expert for c in records[1].expert_calls] == ["grasp"]  # the grasp's call, on its pre-grasp
