@@ -198,7 +198,7 @@ def expert_figures(log: Path, image_size: int) -> dict[str, object]:
 
     Grasps the expert placed and found none for, pulls it sent and could not aim; how far it moved the fast
     system's grasp and how far its grasp was from the demonstrator's grasp keyframe (cm, median; privileged,
-    read after the run).
+    read after the run); the expert's time per call (s, median, on the machine that ran it).
     """
     import numpy as np
 
@@ -228,6 +228,7 @@ def expert_figures(log: Path, image_size: int) -> dict[str, object]:
             target = next(encode_keyframe(k, "camera", ext) for k in plan if k.label == "grasp")
             errors.append(float(np.linalg.norm(np.asarray(r.pose[:3]) - target[:3])))
         moved = [r.scores[GRASP_MOVE] for r in mine if GRASP_MOVE in r.scores]
+        seconds = [c.seconds for r in mine for c in r.expert_calls]
         out[task] = {
             "grasps_placed": len(grasps),
             "no_grasp_found": sum(r.decision == NO_GRASP for r in mine),
@@ -235,6 +236,7 @@ def expert_figures(log: Path, image_size: int) -> dict[str, object]:
             "no_pull_direction": sum(r.scores.get(PULL_AIMED) == 0.0 for r in mine),
             "grasp_moved_cm_median": round(100 * float(np.median(moved)), 1) if moved else None,
             "grasp_error_cm_median": round(100 * float(np.median(errors)), 1) if errors else None,
+            "expert_seconds_median": round(float(np.median(seconds)), 3) if seconds else None,
         }
     return out
 

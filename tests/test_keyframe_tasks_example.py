@@ -38,3 +38,40 @@ def test_rollout_figures_measure_keyframes_against_the_demonstrator_and_count_re
                                        "corrected_cm_median": round(100 * corrected, 1),
                                        "closer": float(corrected < 0.04)}  # fmt: skip
     assert set(figures["per_task"]) == {task}
+
+
+def test_expert_figures_count_the_grasp_experts_grasps_and_pulls(tmp_path):
+    from lerobot_scvla.policy.keyframe_experts import (
+        EXPERT_GRASP,
+        EXPERT_PRE_GRASP,
+        EXPERT_PULL,
+        GRASP_MOVE,
+        NO_GRASP,
+        PULL_AIMED,
+    )
+    from lerobot_scvla.rollout_log import ExpertCall
+
+    example = load_example("keyframe_tasks")
+    log = tmp_path / "rollout.jsonl"
+    task = "take_usb_out"
+    _, ext = front_camera_matrices(64, task)
+
+    def record(seed, k, decision, dx=0.0, scores=None, calls=()):
+        plan = [encode_keyframe(f, "camera", ext) for f in demonstrator_keyframes(task, seed)]
+        grasp = next(i for i, f in enumerate(demonstrator_keyframes(task, seed)) if f.label == "grasp")
+        pose = plan[grasp][:9].astype(float) + np.array([dx, 0, 0, 0, 0, 0, 0, 0, 0])
+        append_record(log, PolicyAttemptRecord(seed, k, "fast_then_experts", expert_calls=list(calls),
+                                               scores=scores or {}, decision=decision, pose=pose.tolist(),
+                                               category=task))  # fmt: skip
+
+    call = ExpertCall(expert="grasp", candidates=[], scores=[], answered_by="grasp", seconds=0.25)
+    record(1_000_000, 2, EXPERT_PRE_GRASP, scores={GRASP_MOVE: 0.08, PULL_AIMED: 1.0}, calls=[call])
+    record(1_000_000, 3, EXPERT_GRASP, dx=0.01)
+    record(1_000_000, 4, EXPERT_PULL)
+    record(1_000_001, 2, EXPERT_PRE_GRASP, scores={GRASP_MOVE: 0.04, PULL_AIMED: 0.0}, calls=[call])
+    record(1_000_001, 3, EXPERT_GRASP, dx=0.03)
+    record(1_000_002, 2, NO_GRASP, calls=[call])
+    figures = example.expert_figures(log, image_size=64)
+    assert figures == {task: {"grasps_placed": 2, "no_grasp_found": 1, "pulls_aimed": 1,
+                              "no_pull_direction": 1, "grasp_moved_cm_median": 6.0,
+                              "grasp_error_cm_median": 2.0, "expert_seconds_median": 0.25}}  # fmt: skip

@@ -198,6 +198,16 @@ def test_scvla_trains_on_the_faults_and_checks_every_keyframe_in_lerobot_eval(fa
     assert sum(r.system == "slow" for r in records) <= 1  # ... and at most one is corrected
     info = json.loads((tmp_path / "eval" / "eval_info.json").read_text())
     assert info["per_group"]["take_usb_out"]["n_episodes"] == 1
+    fte_log = tmp_path / "fast_then_experts.jsonl"  # the same checkpoint as Fast-then-Experts: no detection
+    fte = [arg for arg in evaluate if not arg.startswith(("--policy.rollout_log", "--output_dir"))]
+    fte += ["--policy.ablations.slow_system=fast_then_experts", "--policy.experts.name=grasp",
+            f"--policy.rollout_log={fte_log}", f"--output_dir={tmp_path / 'eval_fte'}"]  # fmt: skip
+    proc = subprocess.run(fte, capture_output=True, text=True, timeout=900)
+    assert proc.returncode == 0, proc.stdout[-2000:] + proc.stderr[-4000:]
+    records = [r for r in read_records(fte_log) if isinstance(r, PolicyAttemptRecord)]
+    assert records and all(r.system in ("fast", "fast_then_experts") for r in records)
+    assert not any(DETECT_SCORE in r.scores for r in records)
+    assert all(c.expert == "grasp" for r in records for c in r.expert_calls)
 
 
 def _check_held_out_corrections(ckpt, root):

@@ -36,6 +36,7 @@ from lerobot_scvla.sim.keyframe_tasks.tasks import TASK_NAMES
 from lerobot_scvla.sim.keyframe_tasks.visuals import (
     CAMERA_EYE,
     CAMERA_TARGET,
+    FLOOR_COLOUR,
     camera_view,
     front_camera_matrices,
 )
@@ -190,6 +191,35 @@ def test_render_world_sees_the_task_with_sapiens_own_camera(render_device):
         np.testing.assert_allclose(ext, world.extrinsics, atol=1e-5)
         blue = (rgb[..., 2].astype(int) - rgb[..., 0].astype(int)) > 60  # the moving part's colour
         assert PART_COLOUR[2] > PART_COLOUR[0] and blue.sum() >= 4, name
+
+
+@pytest.mark.slow
+@pytest.mark.render
+def test_rendered_depth_measures_the_scene_and_masks_the_gripper(render_device):
+    from lerobot_scvla.camera import back_project
+
+    world = KeyframeWorld(render=True, image_size=96)
+    world.load("close_box", SPLIT_SEED_BASE["test"])
+    rgb, depth = world.render_views()
+    assert depth.shape == (96, 96, 1) and depth.dtype == np.float32
+    np.testing.assert_array_equal(rgb, world.render())  # the same picture
+    ext = world.extrinsics.astype(np.float64)
+    points = back_project(depth[..., 0].astype(np.float64), world.intrinsics.astype(np.float64))
+    world_points = (points - ext[:, 3]) @ ext[:, :3]  # camera -> world
+    floor = np.all(np.abs(rgb.astype(int) - (np.array(FLOOR_COLOUR) * 255).astype(int)) < 40, axis=-1)
+    floor &= depth[..., 0] > 0
+    assert floor.sum() > 500
+    assert np.median(np.abs(world_points[floor][:, 2])) < 0.002  # the floor is at z = 0
+    ids = world.camera.get_picture("Segmentation")[..., 1]  # of the picture render_views took
+    gripper = np.isin(ids, [link.entity.per_scene_id for link in world.gripper.articulation.get_links()])
+    seen = -world.camera.get_picture("Position")[..., 2]
+    assert gripper.sum() >= 4 and np.all(seen[gripper] > 0)  # the camera sees the gripper ...
+    assert np.all(depth[..., 0][gripper] == 0.0)  # ... and its depth does not: the robot masks itself
+    env = SapienKeyframesEnv("close_box", image_size=96, world=world)
+    obs, _ = env.reset(seed=0)
+    assert obs[keys.RAW_DEPTH].shape == (96, 96, 1) and float(obs[keys.RAW_DEPTH].max()) > 0
+    flat, _ = SapienKeyframesEnv("close_box", image_size=96, world=world, depth=False).reset(seed=0)
+    assert keys.RAW_DEPTH not in flat
 
 
 # --------------------------------------------------------------------------------------------- episodes

@@ -12,7 +12,7 @@ from lerobot_scvla.experts.factory import make_expert
 from lerobot_scvla.experts.grasp import GraspExpert, GripperGeometry, pull_direction
 from lerobot_scvla.schema import FailureCause
 
-SIZE, FOCAL = 160, 320.0
+SIZE, FOCAL = 96, 200.0
 K = np.array([[FOCAL, 0.0, SIZE / 2], [0.0, FOCAL, SIZE / 2], [0.0, 0.0, 1.0]])
 
 
