@@ -66,7 +66,9 @@ class SapienKeyframesEnvConfig(EnvConfig):
             frame of the action's pose and of the state.
         speed: the tool's speed along each keyframe's straight line (m/s).
         depth: also give the front camera's depth (``observation.images.depth``, metres, the gripper masked
-            out) for depth experts such as the grasp expert (``--policy.experts.name=grasp``).
+            out) for depth experts such as the grasp expert (``--policy.experts.name=grasp``). It is observed,
+            not declared in :attr:`features`: LeRobot checks that a policy's cameras and the env's declared
+            ones match, and the keyframe checkpoints are trained without depth.
     """
 
     task: str = ALL_TASKS
@@ -120,9 +122,6 @@ class SapienKeyframesEnvConfig(EnvConfig):
             keys.RAW_KEYFRAME_INDEX: keys.OBS_KEYFRAME_INDEX,
             keys.RAW_KEYFRAME_MAX: keys.OBS_KEYFRAME_MAX,
         }
-        if self.depth:
-            self.features[keys.RAW_DEPTH] = PolicyFeature(type=FeatureType.VISUAL, shape=(*size, 1))
-            self.features_map[keys.RAW_DEPTH] = keys.DEPTH
 
     @property
     def tasks(self) -> list[str]:

@@ -76,10 +76,23 @@ def test_config_defaults_features_and_budgets():
     assert one.gym_kwargs == {
         "split": "train", "image_size": 128, "pose_frame": "world", "speed": 0.1, "depth": True
     }  # fmt: skip
-    assert cfg.features[keys.RAW_DEPTH].shape == (128, 128, 1)
-    assert cfg.features_map[keys.RAW_DEPTH] == keys.DEPTH
-    flat = SapienKeyframesEnvConfig(depth=False)
-    assert keys.RAW_DEPTH not in flat.features and not flat.gym_kwargs["depth"]
+    assert not SapienKeyframesEnvConfig(depth=False).gym_kwargs["depth"]
+
+
+def test_depth_is_observed_but_no_camera_lerobot_checks_against_a_keyframe_checkpoint():
+    from lerobot.configs.types import FeatureType, PolicyFeature
+    from lerobot.policies.utils import validate_visual_features_consistency
+
+    from lerobot_scvla.policy.configuration_scvla import SCVLAConfig
+
+    env = SapienKeyframesEnvConfig()
+    assert keys.RAW_DEPTH not in env.features and env.gym_kwargs["depth"]
+    for cameras in ([keys.FRONT], [keys.FRONT, keys.END_STATE]):  # trained on demonstrations / on faults
+        policy = SCVLAConfig()
+        image = PolicyFeature(type=FeatureType.VISUAL, shape=(3, 96, 96))
+        policy.input_features = dict.fromkeys(cameras, image)
+        renamed = {env.features_map[k]: f for k, f in env.features.items()}
+        validate_visual_features_consistency(policy, renamed)  # lerobot-eval's check: no error
 
 
 def test_configs_registered_and_parse_like_the_cli():
