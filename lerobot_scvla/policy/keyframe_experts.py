@@ -12,9 +12,9 @@ the grasp was placed in, before the fingers hide the surface around the part: it
 normal of the surface the part sticks out of, the grasp's orientation, the fast keyframe's gripper command);
 where depth gives no direction, and for later keyframes while the part is held, the fast system's
 keyframes move by the grasp's offset (it meant them for the part where it thought it was), until one opens
-the gripper (the release). Where the expert finds no grasp, the fast
-keyframe is sent as it is. What the model adds to the expert is every keyframe but the grasp's point: the
-row to beat for the slow system's own correction.
+the gripper (the release). Where the expert finds no grasp, the fast keyframe is sent as it is. What the
+model adds to the expert is every keyframe but the grasp's point and the pull's direction: the row to beat
+for the slow system's own correction.
 """
 
 from __future__ import annotations
@@ -29,7 +29,12 @@ from lerobot_scvla import pose as pose_lib
 from lerobot_scvla.experts.grasp import GraspExpert
 from lerobot_scvla.policy.configuration_blocks import FAST_THEN_EXPERTS
 from lerobot_scvla.policy.keyframe_slow_system import KeyframeMemory
-from lerobot_scvla.policy.slow_system import FastThenExpertsSlowSystem, SlowObservation
+from lerobot_scvla.policy.slow_system import (
+    EpisodeState,
+    FastThenExpertsSlowSystem,
+    SlowDecision,
+    SlowObservation,
+)
 from lerobot_scvla.policy.text import prompts
 from lerobot_scvla.pose import POSE_DIM
 from lerobot_scvla.schema import FailureCause
@@ -132,7 +137,8 @@ class KeyframeFastThenExperts(FastThenExpertsSlowSystem):
         return np.append(obs.normalizer.normalize(pose), action[POSE_DIM:])
 
     @override
-    def step(self, obs, state):  # noqa: ANN001, ANN201 - the attempt-based interface is not for keyframes
+    def step(self, obs: SlowObservation, state: EpisodeState) -> SlowDecision:
+        """Refuses: the attempt-based interface is not for keyframes (:meth:`next_keyframe` is)."""
         raise ValueError(
             "The keyframe Fast-then-Experts row runs on keyframe tasks (a 7-DoF action, sapien_keyframes); "
             "for attempt-based envs the policy uses FastThenExpertsSlowSystem."

@@ -133,6 +133,10 @@ def test_max_corrections_caps_the_experts_grasps_and_a_stop_is_no_grasp():
     stop = np.append(OFFSET, CLOSED)  # up exactly zero in scene units: the stop action
     sent, _, _, _ = _run(expert, [USB[0], stop])
     assert not expert.asked and sent[1][1] == "fast"
+    from lerobot_scvla.policy.slow_system import EpisodeState
+
+    with pytest.raises(ValueError, match="keyframe tasks"):  # not the attempt-based row
+        KeyframeFastThenExperts(expert).step(_obs(), EpisodeState())
 
 
 def test_the_policy_builds_the_row_for_a_7dof_action_and_logs_its_keyframes(tmp_path):
