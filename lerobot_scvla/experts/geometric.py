@@ -32,9 +32,17 @@ ROTATION_BOX_PX = 5
 """The paper's rotation expert searches a box this many pixels around the contact point."""
 
 
-def _feedback(
+def expert_feedback(
     name: str, poses: list[NDArray[np.float64]], scores: list[float], start: float
 ) -> ExpertFeedback:
+    """The feedback of expert ``name``: its candidates, best first, and the call for the rollout log.
+
+    Args:
+        name: the expert's name.
+        poses: its candidate poses (camera frame, scene units).
+        scores: their scores.
+        start: ``time.perf_counter()`` when the call began.
+    """
     arr = np.asarray(poses, dtype=np.float64).reshape(-1, pose_lib.POSE_DIM)
     sc = np.asarray(scores, dtype=np.float64).reshape(-1)
     call = ExpertCall(
@@ -57,7 +65,7 @@ class RepeatExpert(Expert):
         self, cause: FailureCause, obs: ExpertObservation, failed_pose: NDArray[np.float64], n: int
     ) -> ExpertFeedback:
         start = time.perf_counter()
-        return _feedback(
+        return expert_feedback(
             self.name, [np.asarray(failed_pose, np.float64)] * max(n, 1), [1.0] * max(n, 1), start
         )
 
@@ -126,7 +134,7 @@ class DepthSurfaceExpert(Expert):
         if not poses:
             return RepeatExpert().propose(cause, obs, failed, n)
         order = np.argsort(-np.asarray(scores), kind="stable")[:n]
-        return _feedback(self.name, [poses[i] for i in order], [scores[i] for i in order], start)
+        return expert_feedback(self.name, [poses[i] for i in order], [scores[i] for i in order], start)
 
     @staticmethod
     def _failed_pixel(

@@ -31,8 +31,7 @@ from numpy.typing import NDArray
 from lerobot_scvla import pose as pose_lib
 from lerobot_scvla.camera import back_project, normal_map
 from lerobot_scvla.experts.base import Expert, ExpertFeedback, ExpertObservation
-from lerobot_scvla.experts.geometric import RepeatExpert
-from lerobot_scvla.rollout_log import ExpertCall
+from lerobot_scvla.experts.geometric import RepeatExpert, expert_feedback
 from lerobot_scvla.schema import FailureCause
 
 
@@ -117,16 +116,7 @@ class GraspExpert(Expert):
             cand = failed.copy()
             cand[pose_lib.POINT] = failed[pose_lib.POINT] + rot @ g
             poses.append(cand)
-        arr = np.asarray(poses, dtype=np.float64).reshape(-1, pose_lib.POSE_DIM)
-        sc = np.asarray(scores, dtype=np.float64)
-        call = ExpertCall(
-            expert=self.name,
-            candidates=arr.round(6).tolist(),
-            scores=sc.round(6).tolist(),
-            answered_by=self.name,
-            seconds=time.perf_counter() - start,
-        )
-        return ExpertFeedback(arr, sc, [call])
+        return expert_feedback(self.name, poses, scores, start)
 
     def pull(self, obs: ExpertObservation, grasp: NDArray[np.float64]) -> NDArray[np.float64] | None:
         """The pose that pulls a part held at ``grasp`` by :attr:`stroke` along :func:`pull_direction`.

@@ -78,6 +78,7 @@ class KeyframeWorld:
             self.scene = sapien.Scene([sapien.physx.PhysxCpuSystem()])
         self.scene.set_timestep(TIMESTEP)
         self.gripper = FloatingGripper.build(self.scene, home_pose())
+        self._gripper_ids = {link.entity.per_scene_id for link in self.gripper.articulation.get_links()}
         self.camera: Any = None
         self.intrinsics, self.extrinsics = front_camera_matrices(image_size)
         if render:
@@ -141,7 +142,9 @@ class KeyframeWorld:
 
     def render(self) -> NDArray[np.uint8]:
         """The front camera's view now (``(H, W, 3)`` uint8; black in a physics-only world)."""
-        return self.render_views()[0]
+        if not self.render_enabled:
+            return np.zeros((self.image_size, self.image_size, 3), dtype=np.uint8)
+        return take_rgb(self.scene, self.camera)
 
     def render_views(self) -> tuple[NDArray[np.uint8], NDArray[np.float32]]:
         """The front camera's colour ``(H, W, 3)`` and depth ``(H, W, 1)`` (m) now, from one picture.
@@ -153,8 +156,7 @@ class KeyframeWorld:
             size = (self.image_size, self.image_size)
             return np.zeros((*size, 3), dtype=np.uint8), np.zeros((*size, 1), dtype=np.float32)
         rgb = take_rgb(self.scene, self.camera)
-        gripper = {link.entity.per_scene_id for link in self.gripper.articulation.get_links()}
-        return rgb, read_depth(self.camera, gripper)
+        return rgb, read_depth(self.camera, self._gripper_ids)
 
 
 _WORLDS: dict[tuple[int, int], KeyframeWorld] = {}
