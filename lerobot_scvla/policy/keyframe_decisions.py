@@ -9,9 +9,11 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
+import torch
 
 from lerobot_scvla import keys
 from lerobot_scvla.policy.keyframe_experts import FAST, KeyframeFastThenExperts
@@ -45,7 +47,7 @@ def decide_keyframe(policy: SCVLAPolicy, batch: dict[str, Any], i: int) -> np.nd
         obs = policy.slow_observation(batch, i, attempt=index)
         action, system = policy.slow_system.next_keyframe(obs, memory, fast)
     else:
-        action, system = _checked_keyframe(policy, batch, i, index, memory, fast)
+        action, system = _checked_keyframe(policy, batch, i, index, memory, front, fast)
     memory.front, memory.action = front.detach().clone(), np.asarray(action, np.float64).copy()
     if policy.rollout_log is not None:
         policy.rollout_log.record(batch, i, index, system, trace, action, time.perf_counter() - start)
@@ -53,13 +55,18 @@ def decide_keyframe(policy: SCVLAPolicy, batch: dict[str, Any], i: int) -> np.nd
 
 
 def _checked_keyframe(
-    policy: SCVLAPolicy, batch: dict[str, Any], i: int, index: int, memory: KeyframeMemory, fast: Any
+    policy: SCVLAPolicy,
+    batch: dict[str, Any],
+    i: int,
+    index: int,
+    memory: KeyframeMemory,
+    front: torch.Tensor,
+    fast: Callable[[], np.ndarray],
 ) -> tuple[np.ndarray, str]:
     """The correction of a rejected keyframe, else the fast one (the self-correcting slow system)."""
     trace = policy.slow_system.trace
     if memory.front is not None and memory.action is not None and policy.config.slow.max_corrections > 0:
         checker = keyframe_slow_system(policy.slow_system, policy.config.ablations.slow_system)
-        front = batch[policy.config.front_key][i]
         obs = memory.observed(policy.slow_observation(batch, i, attempt=index), front)
         decision = checker.after_keyframe(obs, memory)
         trace.decision = decision.reason
