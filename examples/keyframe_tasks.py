@@ -21,7 +21,10 @@ detection, cause and corrections (the fault dataset of the test scenes) go to ``
 ``_detection`` before the suffix. With ``--experts`` the same checkpoint also runs as **Fast-then-Experts**
 (``--policy.ablations.slow_system=fast_then_experts --policy.experts.name=grasp``: every grasp the fast
 system answers placed, and the pull after it aimed, by the grasp expert from the env's depth; no detection),
-with its expert figures (``expert_figures``). ``--position_offset=MIN,MAX`` sizes the position faults of
+with its expert figures (``expert_figures``); with ``--slow --experts`` also as **Fast + Slow, grasp
+expert** (the slow system after every keyframe, a correction that grasps placed by the expert at the model's
+orientation). ``--detect_threshold`` is both Fast + Slow rows' ``--policy.slow.detect_threshold``.
+``--position_offset=MIN,MAX`` sizes the position faults of
 both fault datasets (m; default 2-5 cm); ``--fit_check`` also runs Fast on the first ``--trials`` training
 scenes (its keyframe error there, in the Fast row's figures: does it fit its own demonstrations?).
 
@@ -151,7 +154,7 @@ def rollout_figures(log: Path, n_episodes: int, image_size: int, threshold: floa
     import numpy as np
 
     from lerobot_scvla.policy.slow_system import DETECT_SCORE
-    from lerobot_scvla.rollout_log import PolicyAttemptRecord, read_records
+    from lerobot_scvla.rollout_log import CORRECTION, PolicyAttemptRecord, read_records
     from lerobot_scvla.sim.keyframe_tasks.codec import encode_keyframe
     from lerobot_scvla.sim.keyframe_tasks.keyframe_world import demonstrator_keyframes
     from lerobot_scvla.sim.keyframe_tasks.visuals import front_camera_matrices
@@ -174,7 +177,7 @@ def rollout_figures(log: Path, n_episodes: int, image_size: int, threshold: floa
         per_task[task] = {
             "keyframe_error_cm_median": round(100 * float(np.median(errors)), 1),
             "rejected": round(sum(p < threshold for p in p_yes) / len(p_yes), 3) if p_yes else 0.0,
-            "corrections": sum(r.system == "slow" for r in mine),
+            "corrections": sum(r.decision.startswith(CORRECTION) for r in mine),
         }
         pairs = _first_corrections(mine, plans)
         if pairs:
@@ -185,10 +188,11 @@ def rollout_figures(log: Path, n_episodes: int, image_size: int, threshold: floa
                 "corrected_cm_median": round(100 * float(np.median(corrected)), 1),
                 "closer": round(float(np.mean(corrected < rejected)), 3),
             }
+    n_corrections = sum(r.decision.startswith(CORRECTION) for r in records)
     return {
         "keyframes_per_episode": round(len(records) / n_episodes, 3),
         "detections_per_episode": round(sum(DETECT_SCORE in r.scores for r in records) / n_episodes, 3),
-        "corrections_per_episode": round(sum(r.system == "slow" for r in records) / n_episodes, 3),
+        "corrections_per_episode": round(n_corrections / n_episodes, 3),
         "per_task": per_task,
     }
 
@@ -203,10 +207,12 @@ def expert_figures(log: Path, image_size: int) -> dict[str, object]:
     import numpy as np
 
     from lerobot_scvla.policy.keyframe_experts import (
+        NO_GRASP,
+    )
+    from lerobot_scvla.policy.keyframe_grasping import (
         EXPERT_GRASP,
         EXPERT_PULL,
         GRASP_MOVE,
-        NO_GRASP,
         PULL_AIMED,
     )
     from lerobot_scvla.rollout_log import PolicyAttemptRecord, read_records
@@ -221,7 +227,7 @@ def expert_figures(log: Path, image_size: int) -> dict[str, object]:
         if not any(r.expert_calls for r in mine):
             continue
         _, ext = front_camera_matrices(image_size, task)
-        grasps = [r for r in mine if r.decision == EXPERT_GRASP]
+        grasps = [r for r in mine if r.decision.endswith(EXPERT_GRASP)]
         errors = []
         for r in grasps:
             plan = demonstrator_keyframes(task, r.scene_index)
@@ -232,7 +238,7 @@ def expert_figures(log: Path, image_size: int) -> dict[str, object]:
         out[task] = {
             "grasps_placed": len(grasps),
             "no_grasp_found": sum(r.decision == NO_GRASP for r in mine),
-            "pulls_aimed": sum(r.decision == EXPERT_PULL for r in mine),
+            "pulls_aimed": sum(r.decision.endswith(EXPERT_PULL) for r in mine),
             "no_pull_direction": sum(r.scores.get(PULL_AIMED) == 0.0 for r in mine),
             "grasp_moved_cm_median": round(100 * float(np.median(moved)), 1) if moved else None,
             "grasp_error_cm_median": round(100 * float(np.median(errors)), 1) if errors else None,
@@ -245,22 +251,29 @@ def _first_corrections(records: list, plans: dict) -> list[tuple[float, float]]:
     """The first correction of each episode: its rejected keyframe's and its own distance (m) to the target.
 
     The target is the demonstrator's keyframe the rejected one stood for (before an episode's first
-    correction, a keyframe's index is its index in the demonstration).
+    correction, a keyframe's index is its index in the demonstration). A correction the grasp expert placed
+    is measured at its grasp (the keyframe after its pre-grasp).
     """
     import numpy as np
+
+    from lerobot_scvla.policy.keyframe_grasping import EXPERT_PRE_GRASP
+    from lerobot_scvla.rollout_log import CORRECTION
 
     by_key = {(r.scene_index, r.attempt): r for r in records}
     first: dict[int, object] = {}
     for r in sorted(records, key=lambda r: (r.scene_index, r.attempt)):
-        if r.system == "slow":
+        if r.decision.startswith(CORRECTION):
             first.setdefault(r.scene_index, r)
     pairs = []
     for seed, r in first.items():
         rejected = by_key.get((seed, r.attempt - 1))
         if rejected is None or r.attempt - 1 >= len(plans[seed]):
             continue
+        sent = by_key.get((seed, r.attempt + 1)) if r.decision.endswith(EXPERT_PRE_GRASP) else r
+        if sent is None:
+            continue
         target = plans[seed][r.attempt - 1][:3]
-        pairs.append(tuple(float(np.linalg.norm(np.asarray(x.pose[:3]) - target)) for x in (rejected, r)))
+        pairs.append(tuple(float(np.linalg.norm(np.asarray(x.pose[:3]) - target)) for x in (rejected, sent)))
     return pairs
 
 
@@ -295,7 +308,10 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--slow", action="store_true", help="SC-VLA on the keyframe faults; + Fast+Slow")
     parser.add_argument("--max_corrections", type=int, default=3, help="the Fast + Slow row's, per episode")
     parser.add_argument("--experts", action="store_true",
-                        help="also the Fast-then-Experts row (the grasp expert)")  # fmt: skip
+                        help="also the Fast-then-Experts row (the grasp expert); with --slow, also "
+                             "Fast + Slow with the grasp expert in its corrections")  # fmt: skip
+    parser.add_argument("--detect_threshold", type=float, default=0.5,
+                        help="the Fast + Slow rows' --policy.slow.detect_threshold")  # fmt: skip
     parser.add_argument("--reuse_checkpoints", action="store_true", help="rerun: keep trained checkpoints")
     parser.add_argument("--scvla_arg", action="append", default=[], help="a lerobot-train flag for SC-VLA")
     parser.add_argument("--fit_check", action="store_true",
@@ -361,11 +377,29 @@ def main(argv: list[str] | None = None) -> int:
         log = out / "scvla_fast_slow_rollout.jsonl"
         log.unlink(missing_ok=True)
         slow_args = [f"--policy.path={scvla}", f"--policy.slow.max_corrections={args.max_corrections}",
-                     f"--policy.rollout_log={log}"]  # fmt: skip
-        run = evaluate("scvla_fast_slow", slow_args, out, args.trials, args.image_size, args.seed)
-        run.figures = rollout_figures(log, run.n_episodes, args.image_size)
+                     f"--policy.slow.detect_threshold={args.detect_threshold}"]  # fmt: skip
+        run = evaluate("scvla_fast_slow", [*slow_args, f"--policy.rollout_log={log}"], out, args.trials,
+                       args.image_size, args.seed)  # fmt: skip
+        run.figures = rollout_figures(log, run.n_episodes, args.image_size, args.detect_threshold)
+        detection = f"detection after every keyframe, P(yes) >= {args.detect_threshold:g} goes on"
         rows.append((run, {"policy": "the same checkpoint with the slow system after every keyframe",
                            "corrections": f"up to {args.max_corrections} per episode (model's own keyframe)",
+                           "detection": detection, "budget": scvla_budget}))  # fmt: skip
+    if args.slow and args.experts:
+        log = out / "scvla_fast_slow_grasp_expert_rollout.jsonl"
+        log.unlink(missing_ok=True)
+        run = evaluate("scvla_fast_slow_grasp_expert",
+                       [*slow_args, "--policy.experts.name=grasp", f"--policy.rollout_log={log}"], out,
+                       args.trials, args.image_size, args.seed)  # fmt: skip
+        run.figures = {**rollout_figures(log, run.n_episodes, args.image_size, args.detect_threshold),
+                       "experts": expert_figures(log, args.image_size)}  # fmt: skip
+        rows.append((run, {"policy": "the same checkpoint with the slow system after every keyframe; a "
+                                     "correction that grasps is placed by the grasp expert",
+                           "corrections": f"up to {args.max_corrections} per episode (the model's keyframe; "
+                                          "a grasp: its orientation at the expert's contact point, the "
+                                          "expert's pre-grasp and pull)",
+                           "detection": detection,
+                           "experts": "grasp (env depth: within 12 cm of the model's grasp)",
                            "budget": scvla_budget}))  # fmt: skip
     if args.experts:
         log = out / "scvla_fast_then_experts_rollout.jsonl"
@@ -387,6 +421,7 @@ def main(argv: list[str] | None = None) -> int:
          {"policy": "scripted demonstrator (privileged oracle)", "note": "reads the task's ground truth"})
     )  # fmt: skip
     names = {"act": "ACT", "scvla_fast": "SC-VLA Fast", "scvla_fast_slow": "SC-VLA Fast + Slow",
+             "scvla_fast_slow_grasp_expert": "SC-VLA Fast + Slow, grasp expert",
              "scvla_fast_then_experts": "SC-VLA Fast-then-Experts",
              "demonstrator": "Demonstrator (oracle)"}  # fmt: skip
     runs = []

@@ -86,7 +86,9 @@ class PolicyAttemptRecord:
         scores: the model's probabilities behind yes / no answers (``detect.p_yes``).
         decision: why this pose: ``fast pose``, ``resample k``, ``correction k``, ``candidate k``,
             ``detected success``, ``out of corrections``, ``out of candidates`` or ``out of resamples``; on
-            keyframe tasks ``correction k (cause)`` or ``on track; fast keyframe``.
+            keyframe tasks ``correction k (cause)`` (with the grasp expert: ``correction k (cause); the
+            expert's pre-grasp``, then ``the expert's grasp``, ``on track; the expert's pull``) or
+            ``on track; fast keyframe``.
         seconds: wall time of the whole decision.
         pose: the pose the policy sent (camera frame, unnormalized; a 7-DoF action's pose part).
         category: the scene's category when the env tells it (``observation.scene.category``), the task on

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from lerobot_scvla.policy.slow_system import DETECT_SCORE
-from lerobot_scvla.rollout_log import PolicyAttemptRecord, append_record
+from lerobot_scvla.rollout_log import CORRECTION, PolicyAttemptRecord, append_record
 from lerobot_scvla.sim.keyframe_tasks.codec import encode_keyframe
 from lerobot_scvla.sim.keyframe_tasks.keyframe_world import demonstrator_keyframes
 from lerobot_scvla.sim.keyframe_tasks.visuals import front_camera_matrices
@@ -22,10 +22,9 @@ def test_rollout_figures_measure_keyframes_against_the_demonstrator_and_count_re
     for k, dx in enumerate(offsets):
         pose = plan[k][:9].astype(float) + np.array([dx, 0, 0, 0, 0, 0, 0, 0, 0])
         scores = {} if k == 0 else {DETECT_SCORE: 0.2 if k == 1 else 0.9}
-        system = "slow" if k == 2 else "fast"
-        append_record(
-            log, PolicyAttemptRecord(seed, k, system, scores=scores, pose=pose.tolist(), category=task)
-        )
+        system, decision = ("slow", f"{CORRECTION} 1 (position)") if k == 2 else ("fast", "on track")
+        append_record(log, PolicyAttemptRecord(seed, k, system, scores=scores, decision=decision,
+                                               pose=pose.tolist(), category=task))  # fmt: skip
     figures = example.rollout_figures(log, n_episodes=1, image_size=64)
     assert figures["keyframes_per_episode"] == 3 and figures["detections_per_episode"] == 2
     assert figures["corrections_per_episode"] == 1
@@ -42,11 +41,13 @@ def test_rollout_figures_measure_keyframes_against_the_demonstrator_and_count_re
 
 def test_expert_figures_count_the_grasp_experts_grasps_and_pulls(tmp_path):
     from lerobot_scvla.policy.keyframe_experts import (
+        NO_GRASP,
+    )
+    from lerobot_scvla.policy.keyframe_grasping import (
         EXPERT_GRASP,
         EXPERT_PRE_GRASP,
         EXPERT_PULL,
         GRASP_MOVE,
-        NO_GRASP,
         PULL_AIMED,
     )
     from lerobot_scvla.rollout_log import ExpertCall

@@ -17,6 +17,7 @@ import torch
 
 from lerobot_scvla import keys
 from lerobot_scvla.policy.keyframe_experts import FAST, KeyframeFastThenExperts
+from lerobot_scvla.policy.keyframe_grasping import EXPERT_GRASP, holding_keyframe, is_grasp
 from lerobot_scvla.policy.keyframe_slow_system import KeyframeMemory, keyframe_slow_system
 from lerobot_scvla.policy.rollout_logging import batch_int
 
@@ -41,13 +42,14 @@ def decide_keyframe(policy: SCVLAPolicy, batch: dict[str, Any], i: int) -> np.nd
     front = batch[policy.config.front_key][i]
 
     def fast() -> np.ndarray:
-        return policy.fast_pose(batch, i, trace, spent=memory.corrections)
+        return policy.fast_pose(batch, i, trace, spent=memory.spent)
 
     if isinstance(policy.slow_system, KeyframeFastThenExperts):
         obs = policy.slow_observation(batch, i, attempt=index)
         action, system = policy.slow_system.next_keyframe(obs, memory, fast)
     else:
         action, system = _checked_keyframe(policy, batch, i, index, memory, front, fast)
+    memory.grasp_sent = is_grasp(action, memory.action)
     memory.front, memory.action = front.detach().clone(), np.asarray(action, np.float64).copy()
     if policy.rollout_log is not None:
         policy.rollout_log.record(batch, i, index, system, trace, action, time.perf_counter() - start)
@@ -63,17 +65,29 @@ def _checked_keyframe(
     front: torch.Tensor,
     fast: Callable[[], np.ndarray],
 ) -> tuple[np.ndarray, str]:
-    """The correction of a rejected keyframe, else the fast one (the self-correcting slow system)."""
-    trace = policy.slow_system.trace
+    """The correction of a rejected keyframe, else the fast one (the self-correcting slow system).
+
+    The expert's grasp of a correction (its second keyframe) is sent unchecked; while the part it placed a
+    grasp on is held, the fast keyframes after a "yes" are the expert's pull, then move with the part.
+    """
+    trace, name = policy.slow_system.trace, policy.slow_system.name
+    if memory.pending is not None:
+        action, memory.pending = memory.pending, None
+        trace.decision = EXPERT_GRASP
+        return action, name
+    obs = policy.slow_observation(batch, i, attempt=index)
     if memory.front is not None and memory.action is not None and policy.config.slow.max_corrections > 0:
         checker = keyframe_slow_system(policy.slow_system, policy.config.ablations.slow_system)
-        obs = memory.observed(policy.slow_observation(batch, i, attempt=index), front)
-        decision = checker.after_keyframe(obs, memory)
+        decision = checker.after_keyframe(memory.observed(obs, front), memory)
         trace.decision = decision.reason
         if decision.action is not None:
-            return decision.action, policy.slow_system.name
+            return decision.action, name
     reason = trace.decision
     action = fast()
+    if memory.offset is not None:
+        action = holding_keyframe(action, obs.normalizer, memory, trace)
+        trace.decision = f"{reason}; {trace.decision}" if reason else trace.decision
+        return action, name
     trace.decision = f"{reason}; fast keyframe" if reason else trace.decision
     return action, FAST
 

@@ -12,8 +12,18 @@ from wherever the failed one left the part.
 
 Each correction spends one keyframe of the episode's budget (the env's ``keyframe.max``: the demonstrator's
 count + 3). ``--policy.slow.max_corrections`` caps the corrections per episode; with ``0`` the policy is the
-fast system alone on the same budget (the equal-budget Fast row). No expert is asked here; the grasp expert
-serves the Fast-then-Experts row (:mod:`lerobot_scvla.policy.keyframe_experts`).
+fast system alone on the same budget (the equal-budget Fast row).
+
+With the grasp expert (``--policy.experts.name=grasp``, the env's depth), a corrected keyframe that
+**grasps** (it closes the gripper the rejected keyframe left open, or re-does a rejected grasp: a keyframe
+that closed the gripper the one before it left open) is placed by the expert: the corrected keyframe's
+orientation and, within the expert's radius of its point, the expert's contact point
+(:func:`~lerobot_scvla.policy.keyframe_grasping.place_grasp`: its pre-grasp is sent now, its grasp next, its
+pull after that while detection says the task can finish; the model's keyframes move with the held part
+until the release). ``--policy.ablations.correct_with=candidate`` (the ablation "the expert corrects alone")
+places the expert's grasp near a rejected grasp instead, the correction prompt not asked; where the expert
+finds no grasp, the model's corrected keyframe is sent as it is. Without the grasp expert no expert is asked
+(the default).
 """
 
 from __future__ import annotations
@@ -24,11 +34,22 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
+from lerobot_scvla.experts.grasp import GraspExpert
+from lerobot_scvla.policy.keyframe_grasping import (
+    EXPERT_PRE_GRASP,
+    is_grasp,
+    is_open,
+    place_grasp,
+    release_hold,
+)
 from lerobot_scvla.policy.slow_system import ModelSlowSystem, SlowObservation
 from lerobot_scvla.policy.text import pose_text, prompts
 from lerobot_scvla.pose import POSE_DIM
 from lerobot_scvla.rollout_log import CORRECTION
 from lerobot_scvla.schema import FailureCause
+
+NO_GRASP_FOUND = "the expert found no grasp"
+"""A correction's decision suffix where the grasp expert found none near it (sent as the model gave it)."""
 
 ON_TRACK = "on track"
 """The trace's decision when detection says the task can still finish (the fast system goes on)."""
@@ -42,19 +63,25 @@ class KeyframeMemory:
         front: the view the last keyframe started from (the model's image tensor), or ``None``.
         action: the last keyframe sent, normalized (the pose and the gripper), or ``None``.
         corrections: corrections sent so far this episode (with Fast-then-Experts: the expert's grasps).
+        spent: keyframes of the episode's budget the corrections took beyond the plan (a correction re-does
+            its rejected keyframe; an expert's pre-grasp adds one): the fast prompt's step is the env's
+            keyframe index less these.
         pending: a keyframe to send next, as it is (Fast-then-Experts: the expert's grasp after its
             pre-grasp), or ``None``.
         offset: while a part placed by the expert is held, how far (scene units) the fast system's keyframes
             move with it, or ``None``.
         held: the expert's pull of the part it placed a grasp on (scene units), until it is sent, or ``None``.
+        grasp_sent: whether the last keyframe sent was a grasp (closed the gripper the one before left open).
     """
 
     front: torch.Tensor | None = None
     action: NDArray[np.float64] | None = None
     corrections: int = 0
+    spent: int = 0
     pending: NDArray[np.float64] | None = None
     offset: NDArray[np.float64] | None = None
     held: NDArray[np.float64] | None = None
+    grasp_sent: bool = False
 
     def observed(self, obs: SlowObservation, front: torch.Tensor) -> SlowObservation:
         """``obs`` with the view before the last keyframe, the view now (``front``) and the keyframe sent.
@@ -101,9 +128,24 @@ class KeyframeSlowSystem(ModelSlowSystem):
         if self.detect(obs, obs.executed_pose):
             return KeyframeDecision(None, ON_TRACK)
         cause = self.cause(obs, obs.executed_pose)
+        release_hold(memory)  # whatever the expert placed before, this correction replaces
+        memory.spent += 1  # the correction re-does the rejected keyframe
+        grasp_expert = isinstance(self.expert, GraspExpert)
+        reason = f"{CORRECTION} {memory.corrections + 1} ({cause.word})"
+        if grasp_expert and memory.grasp_sent and self.settings.correct_with == "candidate":
+            self.trace.answers[prompts.CORRECT] = "candidate"
+            pre = place_grasp(self.expert, obs, obs.executed_pose, -1.0, memory, self.trace)
+            if pre is not None:
+                return KeyframeDecision(pre, f"{reason}; {EXPERT_PRE_GRASP}")
         action = self.correct_keyframe(obs, obs.executed_pose, cause)
+        if grasp_expert and (is_grasp(action, memory.action) or (memory.grasp_sent and not is_open(action))):
+            meant = obs.normalizer.unnormalize(action[:POSE_DIM])
+            pre = place_grasp(self.expert, obs, meant, action[POSE_DIM], memory, self.trace)
+            if pre is not None:
+                return KeyframeDecision(pre, f"{reason}; {EXPERT_PRE_GRASP}")
+            reason = f"{reason}; {NO_GRASP_FOUND}"
         memory.corrections += 1
-        return KeyframeDecision(action, f"{CORRECTION} {memory.corrections} ({cause.word})")
+        return KeyframeDecision(action, reason)
 
     def correct_keyframe(
         self, obs: SlowObservation, failed_pose: NDArray[np.float64], cause: FailureCause
@@ -137,4 +179,11 @@ def keyframe_slow_system(system: object, name: str) -> KeyframeSlowSystem:
     return system
 
 
-__all__ = ["ON_TRACK", "KeyframeDecision", "KeyframeMemory", "KeyframeSlowSystem", "keyframe_slow_system"]
+__all__ = [
+    "NO_GRASP_FOUND",
+    "ON_TRACK",
+    "KeyframeDecision",
+    "KeyframeMemory",
+    "KeyframeSlowSystem",
+    "keyframe_slow_system",
+]

@@ -16,8 +16,15 @@ SIZE = 96
 SEED = 0  # a test scene whose stick the front camera sees
 
 
-def _episode(max_corrections: int, render_device) -> tuple[bool, list]:
-    """One take_usb_out episode: the demonstrator's keyframes as the fast ones, 5 cm off from the grasp on."""
+def _episode(
+    max_corrections: int, render_device, slow_system: str = "fast_then_experts", expert: str = "grasp"
+) -> tuple[bool, list]:
+    """One take_usb_out episode: the demonstrator's keyframes as the fast ones, 5 cm off from the grasp on.
+
+    With ``slow_system="model"`` the self-correcting slow system runs with scripted judgements: detection
+    rejects the first grasp (and nothing else), the cause is the gripper, and the corrected keyframe is the
+    grasp the fast system meant (so what moves it onto the stick is the expert).
+    """
     from lerobot.configs.types import FeatureType, PolicyFeature
     from lerobot.envs.utils import preprocess_observation
 
@@ -42,9 +49,9 @@ def _episode(max_corrections: int, render_device) -> tuple[bool, list]:
     meant = [p.copy() for p in plan]
     for p in meant[grasp:]:  # the fast system thinks the stick is 5 cm to the side, from its grasp on
         p[:3] += shift
-    cfg = small_config(gripper_action=True, ablations={"slow_system": "fast_then_experts"},
+    cfg = small_config(gripper_action=True, ablations={"slow_system": slow_system},
                        slow={"max_corrections": max_corrections})  # fmt: skip
-    cfg.experts.name = "grasp"
+    cfg.experts.name = expert
     cfg.input_features = {cfg.front_key: PolicyFeature(type=FeatureType.VISUAL, shape=(3, SIZE, SIZE))}
     cfg.output_features = {"action": PolicyFeature(type=FeatureType.ACTION, shape=(10,))}
     policy = SCVLAPolicy(cfg)
@@ -56,6 +63,15 @@ def _episode(max_corrections: int, render_device) -> tuple[bool, list]:
         return np.append(pose[:9], 1.0 if pose[9] > 0.5 else -1.0)
 
     policy.fast_pose = fast
+    if slow_system == "model":
+        from lerobot_scvla.schema import FailureCause
+
+        checker, memory = policy.slow_system, lambda: policy.keyframe_memory[0]
+        checker.detect = lambda obs, pose: not (memory().grasp_sent and memory().corrections == 0)
+        checker.cause = lambda obs, pose: FailureCause.GRIPPER
+        checker.correct_keyframe = lambda obs, failed, cause: np.append(
+            obs.normalizer.normalize(failed), -1.0
+        )
     policy.reset()
     step = SapienObservationStep()
     for _ in range(env.max_keyframes):
@@ -78,3 +94,11 @@ def test_the_grasp_expert_turns_a_grasp_5_cm_off_into_a_success(render_device):
     without, _ = _episode(max_corrections=0, render_device=render_device)
     assert with_expert and not without
     assert len(sent) >= 5  # approach, pre-grasp, the expert's pre-grasp, its grasp, its pull
+
+
+def test_the_slow_systems_correction_of_a_rejected_grasp_5_cm_off_is_placed_by_the_expert(render_device):
+    corrected, sent = _episode(max_corrections=3, render_device=render_device, slow_system="model")
+    alone, _ = _episode(max_corrections=3, render_device=render_device, slow_system="model", expert="depth")
+    assert corrected and not alone  # the same correction without the grasp expert misses again
+    closes = [i for i in range(1, len(sent)) if sent[i][9] < 0.5 < sent[i - 1][9]]  # 1 open, 0 closed
+    assert len(closes) == 2  # the rejected grasp, then the expert's after its pre-grasp (open)

@@ -1,4 +1,5 @@
-"""The keyframe tasks' Fast-then-Experts row: the fast keyframes, each grasp and its pull by the expert."""
+"""The grasp expert in keyframe episodes: the Fast-then-Experts row (every fast grasp and its pull by the
+expert) and the self-correcting slow system's corrections of a rejected grasp."""
 
 from __future__ import annotations
 
@@ -6,25 +7,30 @@ import numpy as np
 import pytest
 import torch
 
+from lerobot_scvla import pose as pose_lib
 from lerobot_scvla.experts.base import ExpertFeedback
 from lerobot_scvla.experts.grasp import GraspExpert
+from lerobot_scvla.policy.decoding import DecodeResult
 from lerobot_scvla.policy.keyframe_experts import (
+    NO_GRASP,
+    KeyframeFastThenExperts,
+)
+from lerobot_scvla.policy.keyframe_grasping import (
     EXPERT_GRASP,
     EXPERT_PRE_GRASP,
     EXPERT_PULL,
     GRASP_MOVE,
     MOVED_WITH_PART,
-    NO_GRASP,
     PRE_GRASP_DISTANCE,
-    KeyframeFastThenExperts,
 )
-from lerobot_scvla.policy.keyframe_slow_system import KeyframeMemory
+from lerobot_scvla.policy.keyframe_slow_system import NO_GRASP_FOUND, KeyframeMemory, KeyframeSlowSystem
 from lerobot_scvla.policy.slow_system import PoseNormalizer, SlowObservation, SlowSettings
+from lerobot_scvla.policy.text import pose_text, prompts
 from lerobot_scvla.rollout_log import ExpertCall
 
 UP, FORWARD = [0.0, 0.0, 1.0], [1.0, 0.0, 0.0]
 OPEN, CLOSED = 1.0, -1.0
-SCALE, OFFSET = np.full(9, 2.0), np.full(9, 0.1)  # a pose normalization that is not the identity
+SCALE, OFFSET = np.full(9, 0.5), np.full(9, 0.1)  # not the identity; the poses' bins unclipped
 
 
 class _Expert(GraspExpert):
@@ -105,7 +111,7 @@ def test_the_grasp_gets_the_experts_pre_grasp_grasp_and_pull_then_the_fast_keyfr
     assert decisions[2:5] == [EXPERT_PRE_GRASP, EXPERT_GRASP, EXPERT_PULL]
     assert [who for _, who in sent] == ["fast", "fast", *["fast_then_experts"] * 3, "fast"]
     assert scores[2][GRASP_MOVE] == pytest.approx(0.05)
-    assert memory.corrections == 1 and memory.offset is None and memory.held is None
+    assert memory.corrections == memory.spent == 1 and memory.offset is None and memory.held is None
 
 
 def test_without_a_pull_direction_the_fast_keyframes_move_with_the_held_part():
@@ -173,3 +179,117 @@ def test_the_policy_builds_the_row_for_a_7dof_action_and_logs_its_keyframes(tmp_
     records = [r for r in read_records(log) if isinstance(r, PolicyAttemptRecord)]
     assert [r.decision for r in records][1:] == [EXPERT_PRE_GRASP, EXPERT_GRASP, EXPERT_PULL]
     assert [c.expert for c in records[1].expert_calls] == ["grasp"]  # the grasp's call, on its pre-grasp
+
+
+class _SlowModel:
+    """A prompt model for the keyframe slow system: scripted detections in order, cause "gripper", and a
+    corrected keyframe (bins) it answers with the gripper closed (or open)."""
+
+    def __init__(self, detections, corrected_point, gripper="closed"):
+        self.detections, self.asked = list(detections), []
+        bins = pose_text.quantize(_keyframe(corrected_point, CLOSED)[:9])
+        self.correction = [*map(str, bins), gripper]
+
+    def ask(self, family, text, images, temperature=0.0):
+        self.asked.append(family)
+        values = {prompts.DETECT: [self.detections.pop(0) if self.detections else "yes"],
+                  prompts.CAUSE: ["gripper"], prompts.CORRECT: self.correction}[family]  # fmt: skip
+        return DecodeResult(" ".join(values), list(values), [], 1, 1, 0.0)
+
+
+def _rejected_grasp(model, expert, correct_with="model", grasp_sent=True, rejected=USB[2]):
+    """The slow system's decision after a keyframe (a grasp at (0, 0, 0.8)) it judges failed."""
+    system = KeyframeSlowSystem(model, expert, SlowSettings(keyframes=True, correct_with=correct_with))
+    memory = KeyframeMemory(front=torch.zeros(3, 8, 8), action=rejected, grasp_sent=grasp_sent)
+    system.begin()
+    obs = memory.observed(_obs(), torch.ones(3, 8, 8))
+    return system.after_keyframe(obs, memory), memory, system.trace
+
+
+def test_the_slow_system_places_a_rejected_grasps_correction_with_the_expert_at_the_models_orientation():
+    expert, model = _Expert(), _SlowModel(["no"], [0.02, 0.0, 0.8])
+    decision, memory, trace = _rejected_grasp(model, expert)
+    assert model.asked == [prompts.DETECT, prompts.CAUSE, prompts.CORRECT]
+    asked = expert.asked[0]  # the model's corrected keyframe, in scene units
+    np.testing.assert_allclose(asked[:3], [0.02, 0.0, 0.8], atol=0.03)
+    assert decision.reason == f"correction 1 (gripper); {EXPERT_PRE_GRASP}" and memory.corrections == 1
+    assert memory.spent == 2  # the rejected grasp re-done, and the pre-grasp
+    pre, grasp = _scene(decision.action), _scene(memory.pending)
+    np.testing.assert_allclose(grasp[:3], asked[:3] + [0.0, 0.05, 0.0], atol=1e-9)  # the expert's point ...
+    np.testing.assert_allclose(grasp[3:], asked[3:], atol=1e-9)  # ... at the model's orientation
+    up = pose_lib.orthonormalize(grasp)[pose_lib.UP]  # the model's approach (its answer's bins)
+    np.testing.assert_allclose(pre[:3], grasp[:3] - PRE_GRASP_DISTANCE * up, atol=1e-9)
+    assert decision.action[9] == OPEN and memory.pending[9] == CLOSED and memory.held is not None
+    assert trace.scores[GRASP_MOVE] == pytest.approx(0.05)
+
+
+def test_a_correction_that_closes_the_gripper_a_rejected_open_keyframe_left_open_is_placed_too():
+    expert, model = _Expert(), _SlowModel(["no"], [0.02, 0.0, 0.8])
+    decision, memory, _ = _rejected_grasp(model, expert, grasp_sent=False, rejected=USB[1])  # a pre-grasp
+    assert decision.reason.endswith(EXPERT_PRE_GRASP) and memory.pending is not None
+    expert = _Expert()  # the candidate ablation places rejected grasps only: it has no grasp to start from
+    model = _SlowModel(["no"], [0.02, 0.0, 0.8], "open")
+    decision, _, _ = _rejected_grasp(model, expert, "candidate", grasp_sent=False, rejected=USB[1])
+    assert not expert.asked and decision.reason == "correction 1 (gripper)"
+
+
+def test_the_candidate_ablation_places_the_experts_grasp_near_the_rejected_one_without_the_model():
+    expert, model = _Expert(), _SlowModel(["no"], [0.02, 0.0, 0.8])
+    decision, memory, trace = _rejected_grasp(model, expert, correct_with="candidate")
+    assert model.asked == [prompts.DETECT, prompts.CAUSE] and trace.answers[prompts.CORRECT] == "candidate"
+    np.testing.assert_allclose(expert.asked[0][:3], [0.0, 0.0, 0.8])  # the rejected grasp
+    np.testing.assert_allclose(_scene(memory.pending)[:3], [0.0, 0.05, 0.8], atol=1e-9)
+    assert decision.reason.endswith(EXPERT_PRE_GRASP)
+
+
+def test_the_models_correction_goes_as_it_is_when_it_is_no_grasp_or_the_expert_finds_none():
+    for grasp_sent, gripper, expert in ((False, "closed", _Expert()), (True, "open", _Expert()),
+                                        (True, "closed", _Expert(grasp=False))):  # fmt: skip
+        model = _SlowModel(["no"], [0.02, 0.0, 0.8], gripper)
+        decision, memory, _ = _rejected_grasp(model, expert, grasp_sent=grasp_sent)
+        found_none = grasp_sent and gripper == "closed"  # the expert was asked and found none
+        assert decision.reason == "correction 1 (gripper)" + (f"; {NO_GRASP_FOUND}" if found_none else "")
+        assert memory.corrections == memory.spent == 1
+        assert memory.pending is None and memory.offset is None
+        np.testing.assert_allclose(_scene(decision.action)[:3], [0.02, 0.0, 0.8], atol=0.03)
+        assert bool(expert.asked) == (grasp_sent and gripper == "closed")
+
+
+def test_the_policys_slow_system_sends_the_experts_grasp_unchecked_then_its_pull_while_on_track(tmp_path):
+    from lerobot.configs.types import FeatureType, PolicyFeature
+
+    from lerobot_scvla import keys
+    from lerobot_scvla.policy.modeling_scvla import SCVLAPolicy
+    from lerobot_scvla.policy.processor_steps import POSE_OFFSET, POSE_SCALE
+    from lerobot_scvla.rollout_log import PolicyAttemptRecord, read_records
+    from tests.policy.conftest import small_config
+
+    log = tmp_path / "rollout.jsonl"
+    cfg = small_config(gripper_action=True, rollout_log=str(log))
+    cfg.experts.name = "grasp"
+    cfg.input_features = {cfg.front_key: PolicyFeature(type=FeatureType.VISUAL, shape=(3, 32, 32))}
+    cfg.output_features = {"action": PolicyFeature(type=FeatureType.ACTION, shape=(10,))}
+    policy = SCVLAPolicy(cfg)
+    assert isinstance(policy.slow_system, KeyframeSlowSystem)
+    policy.slow_system.expert = _Expert()
+    # after the approach: on track; after the grasp: failed; after the expert's grasp and its pull: on track
+    policy.slow_system.model = model = _SlowModel(["yes", "no", "yes", "yes"], [0.0, 0.0, 0.8])
+    answers = [USB[0], USB[2], USB[3], USB[4]]  # approach, grasp, pull (opens at its end), retreat
+    policy.fast_pose = lambda b, i, t, spent: answers.pop(0)
+    policy.reset()
+    sent = []
+    for index in range(6):
+        batch = {cfg.front_key: torch.zeros(1, 3, 32, 32), "task": ["take the usb stick out of the computer"],
+                 keys.OBS_KEYFRAME_INDEX: torch.tensor([[float(index)]]),
+                 POSE_OFFSET: torch.from_numpy(OFFSET)[None].float(),
+                 POSE_SCALE: torch.from_numpy(SCALE)[None].float()}  # fmt: skip
+        sent.append(policy.select_action(batch)[0].double().numpy())
+    assert [float(a[9]) for a in sent] == [OPEN, CLOSED, OPEN, CLOSED, OPEN, OPEN]
+    records = [r for r in read_records(log) if isinstance(r, PolicyAttemptRecord)]
+    decisions = [r.decision for r in records]
+    assert decisions[2] == f"correction 1 (gripper); {EXPERT_PRE_GRASP}" and decisions[3] == EXPERT_GRASP
+    assert decisions[4] == f"on track; {EXPERT_PULL}" and decisions[5] == "on track; fast keyframe"
+    assert [r.system for r in records] == ["fast", "fast", "slow", "slow", "slow", "fast"]
+    assert model.asked.count(prompts.DETECT) == 4  # none after the expert's pre-grasp
+    np.testing.assert_allclose(_scene(sent[4])[:3], _scene(sent[3])[:3] - [0.0, 0.0, _Expert().stroke],
+                               atol=1e-5)  # fmt: skip
