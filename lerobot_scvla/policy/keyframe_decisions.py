@@ -50,6 +50,8 @@ def decide_keyframe(policy: SCVLAPolicy, batch: dict[str, Any], i: int) -> np.nd
     else:
         action, system = _checked_keyframe(policy, batch, i, index, memory, front, fast)
     memory.grasp_sent = is_grasp(action, memory.action)
+    if memory.grasp_sent:
+        memory.last_grasp = np.asarray(action, np.float64).copy()
     memory.front, memory.action = front.detach().clone(), np.asarray(action, np.float64).copy()
     if policy.rollout_log is not None:
         policy.rollout_log.record(batch, i, index, system, trace, action, time.perf_counter() - start)
@@ -67,8 +69,9 @@ def _checked_keyframe(
 ) -> tuple[np.ndarray, str]:
     """The correction of a rejected keyframe, else the fast one (the self-correcting slow system).
 
-    The expert's grasp of a correction (its second keyframe) is sent unchecked; while the part it placed a
-    grasp on is held, the fast keyframes after a "yes" are the expert's pull, then move with the part.
+    A correction the grasp expert placed is sent as one move: its pre-grasp, its grasp and its pull, the
+    last two unchecked (after the grasp the fingers hide the part; detection judges the pull's outcome).
+    While the part it placed a grasp on is held, the fast keyframes after a "yes" move with the part.
     """
     trace, name = policy.slow_system.trace, policy.slow_system.name
     if memory.pending is not None:
@@ -76,6 +79,8 @@ def _checked_keyframe(
         trace.decision = EXPERT_GRASP
         return action, name
     obs = policy.slow_observation(batch, i, attempt=index)
+    if memory.held is not None:
+        return holding_keyframe(fast(), obs.normalizer, memory, trace), name
     if memory.front is not None and memory.action is not None and policy.config.slow.max_corrections > 0:
         checker = keyframe_slow_system(policy.slow_system, policy.config.ablations.slow_system)
         decision = checker.after_keyframe(memory.observed(obs, front), memory)

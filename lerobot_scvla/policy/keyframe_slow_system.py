@@ -18,12 +18,13 @@ With the grasp expert (``--policy.experts.name=grasp``, the env's depth), a corr
 **grasps** (it closes the gripper the rejected keyframe left open, or re-does a rejected grasp: a keyframe
 that closed the gripper the one before it left open) is placed by the expert: the corrected keyframe's
 orientation and, within the expert's radius of its point, the expert's contact point
-(:func:`~lerobot_scvla.policy.keyframe_grasping.place_grasp`: its pre-grasp is sent now, its grasp next, its
-pull after that while detection says the task can finish; the model's keyframes move with the held part
-until the release). ``--policy.ablations.correct_with=candidate`` (the ablation "the expert corrects alone")
-places the expert's grasp near a rejected grasp instead, the correction prompt not asked; where the expert
-finds no grasp, the model's corrected keyframe is sent as it is. Without the grasp expert no expert is asked
-(the default).
+(:func:`~lerobot_scvla.policy.keyframe_grasping.place_grasp`: its pre-grasp is sent now, its grasp and its
+pull after it unchecked, as one move; then the model's keyframes move with the held part until the
+release); where it finds no grasp near the model's point, it searches near the episode's last grasp sent
+(the model's orientation still). ``--policy.ablations.correct_with=candidate`` (the ablation "the expert
+corrects alone") places the expert's grasp near a rejected grasp instead, the correction prompt not asked;
+where the expert finds no grasp, the model's corrected keyframe is sent as it is. Without the grasp expert
+no expert is asked (the default).
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ import numpy as np
 import torch
 from numpy.typing import NDArray
 
+from lerobot_scvla import pose as pose_lib
 from lerobot_scvla.experts.grasp import GraspExpert
 from lerobot_scvla.policy.keyframe_grasping import (
     EXPERT_PRE_GRASP,
@@ -72,6 +74,7 @@ class KeyframeMemory:
             move with it, or ``None``.
         held: the expert's pull of the part it placed a grasp on (scene units), until it is sent, or ``None``.
         grasp_sent: whether the last keyframe sent was a grasp (closed the gripper the one before left open).
+        last_grasp: the episode's last grasp sent (normalized), or ``None``.
     """
 
     front: torch.Tensor | None = None
@@ -82,6 +85,7 @@ class KeyframeMemory:
     offset: NDArray[np.float64] | None = None
     held: NDArray[np.float64] | None = None
     grasp_sent: bool = False
+    last_grasp: NDArray[np.float64] | None = None
 
     def observed(self, obs: SlowObservation, front: torch.Tensor) -> SlowObservation:
         """``obs`` with the view before the last keyframe, the view now (``front``) and the keyframe sent.
@@ -141,6 +145,10 @@ class KeyframeSlowSystem(ModelSlowSystem):
         if grasp_expert and (is_grasp(action, memory.action) or (memory.grasp_sent and not is_open(action))):
             meant = obs.normalizer.unnormalize(action[:POSE_DIM])
             pre = place_grasp(self.expert, obs, meant, action[POSE_DIM], memory, self.trace)
+            if pre is None and memory.last_grasp is not None:  # near the episode's last grasp instead
+                last = obs.normalizer.unnormalize(memory.last_grasp[:POSE_DIM])
+                meant[pose_lib.POINT] = last[pose_lib.POINT]
+                pre = place_grasp(self.expert, obs, meant, action[POSE_DIM], memory, self.trace)
             if pre is not None:
                 return KeyframeDecision(pre, f"{reason}; {EXPERT_PRE_GRASP}")
             reason = f"{reason}; {NO_GRASP_FOUND}"

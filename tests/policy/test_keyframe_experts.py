@@ -233,6 +233,28 @@ def test_a_correction_that_closes_the_gripper_a_rejected_open_keyframe_left_open
     assert not expert.asked and decision.reason == "correction 1 (gripper)"
 
 
+class _NearExpert(_Expert):
+    """A scripted grasp expert that finds a grasp (5 cm along +y) only within 12 cm of the part."""
+
+    def propose(self, cause, obs, failed_pose, n):
+        if np.linalg.norm(np.asarray(failed_pose)[:3] - [0.0, 0.0, 0.8]) > 0.12:
+            self.asked.append(np.asarray(failed_pose).copy())
+            return ExpertFeedback(np.zeros((0, 9)), np.zeros(0))
+        return super().propose(cause, obs, failed_pose, n)
+
+
+def test_where_the_expert_finds_no_grasp_near_the_models_point_it_searches_near_the_last_grasp():
+    expert, model = _NearExpert(), _SlowModel(["no"], [0.3, 0.0, 0.8])  # the model's point 30 cm off
+    system = KeyframeSlowSystem(model, expert, SlowSettings(keyframes=True))
+    memory = KeyframeMemory(front=torch.zeros(3, 8, 8), action=USB[3], last_grasp=USB[2])  # after a pull
+    system.begin()
+    decision = system.after_keyframe(memory.observed(_obs(), torch.ones(3, 8, 8)), memory)
+    assert decision.reason.endswith(EXPERT_PRE_GRASP) and len(expert.asked) == 2
+    np.testing.assert_allclose(expert.asked[0][:3], [0.3, 0.0, 0.8], atol=0.03)  # the model's point first
+    np.testing.assert_allclose(expert.asked[1][:3], [0.0, 0.0, 0.8], atol=1e-9)  # then the last grasp's
+    np.testing.assert_allclose(expert.asked[1][3:], expert.asked[0][3:])  # at the model's orientation
+
+
 def test_the_candidate_ablation_places_the_experts_grasp_near_the_rejected_one_without_the_model():
     expert, model = _Expert(), _SlowModel(["no"], [0.02, 0.0, 0.8])
     decision, memory, trace = _rejected_grasp(model, expert, correct_with="candidate")
@@ -255,7 +277,7 @@ def test_the_models_correction_goes_as_it_is_when_it_is_no_grasp_or_the_expert_f
         assert bool(expert.asked) == (grasp_sent and gripper == "closed")
 
 
-def test_the_policys_slow_system_sends_the_experts_grasp_unchecked_then_its_pull_while_on_track(tmp_path):
+def test_the_policys_slow_system_sends_the_experts_pre_grasp_grasp_and_pull_as_one_move(tmp_path):
     from lerobot.configs.types import FeatureType, PolicyFeature
 
     from lerobot_scvla import keys
@@ -272,8 +294,8 @@ def test_the_policys_slow_system_sends_the_experts_grasp_unchecked_then_its_pull
     policy = SCVLAPolicy(cfg)
     assert isinstance(policy.slow_system, KeyframeSlowSystem)
     policy.slow_system.expert = _Expert()
-    # after the approach: on track; after the grasp: failed; after the expert's grasp and its pull: on track
-    policy.slow_system.model = model = _SlowModel(["yes", "no", "yes", "yes"], [0.0, 0.0, 0.8])
+    # after the approach: on track; after the grasp: failed; after the expert's pull: on track
+    policy.slow_system.model = model = _SlowModel(["yes", "no", "yes"], [0.0, 0.0, 0.8])
     answers = [USB[0], USB[2], USB[3], USB[4]]  # approach, grasp, pull (opens at its end), retreat
     policy.fast_pose = lambda b, i, t, spent: answers.pop(0)
     policy.reset()
@@ -288,8 +310,8 @@ def test_the_policys_slow_system_sends_the_experts_grasp_unchecked_then_its_pull
     records = [r for r in read_records(log) if isinstance(r, PolicyAttemptRecord)]
     decisions = [r.decision for r in records]
     assert decisions[2] == f"correction 1 (gripper); {EXPERT_PRE_GRASP}" and decisions[3] == EXPERT_GRASP
-    assert decisions[4] == f"on track; {EXPERT_PULL}" and decisions[5] == "on track; fast keyframe"
+    assert decisions[4] == EXPERT_PULL and decisions[5] == "on track; fast keyframe"
     assert [r.system for r in records] == ["fast", "fast", "slow", "slow", "slow", "fast"]
-    assert model.asked.count(prompts.DETECT) == 4  # none after the expert's pre-grasp
+    assert model.asked.count(prompts.DETECT) == 3  # none after the expert's pre-grasp and grasp
     np.testing.assert_allclose(_scene(sent[4])[:3], _scene(sent[3])[:3] - [0.0, 0.0, _Expert().stroke],
                                atol=1e-5)  # fmt: skip
