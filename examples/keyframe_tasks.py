@@ -198,7 +198,7 @@ def rollout_figures(log: Path, n_episodes: int, image_size: int, threshold: floa
 
 
 def expert_figures(log: Path, image_size: int) -> dict[str, object]:
-    """The Fast-then-Experts row's expert figures per task, from its rollout log.
+    """A grasp-expert row's expert figures per task (Fast-then-Experts, Fast + Slow), from its rollout log.
 
     Grasps the expert placed and found none for, pulls it sent and could not aim; how far it moved the fast
     system's grasp and how far its grasp was from the demonstrator's grasp keyframe (cm, median; privileged,
@@ -215,6 +215,7 @@ def expert_figures(log: Path, image_size: int) -> dict[str, object]:
         GRASP_MOVE,
         PULL_AIMED,
     )
+    from lerobot_scvla.policy.keyframe_slow_system import NO_GRASP_FOUND
     from lerobot_scvla.rollout_log import PolicyAttemptRecord, read_records
     from lerobot_scvla.sim.keyframe_tasks.codec import encode_keyframe
     from lerobot_scvla.sim.keyframe_tasks.keyframe_world import demonstrator_keyframes
@@ -237,7 +238,7 @@ def expert_figures(log: Path, image_size: int) -> dict[str, object]:
         seconds = [c.seconds for r in mine for c in r.expert_calls]
         out[task] = {
             "grasps_placed": len(grasps),
-            "no_grasp_found": sum(r.decision == NO_GRASP for r in mine),
+            "no_grasp_found": sum(r.decision.endswith((NO_GRASP, NO_GRASP_FOUND)) for r in mine),
             "pulls_aimed": sum(r.decision.endswith(EXPERT_PULL) for r in mine),
             "no_pull_direction": sum(r.scores.get(PULL_AIMED) == 0.0 for r in mine),
             "grasp_moved_cm_median": round(100 * float(np.median(moved)), 1) if moved else None,

@@ -50,6 +50,7 @@ def test_expert_figures_count_the_grasp_experts_grasps_and_pulls(tmp_path):
         GRASP_MOVE,
         PULL_AIMED,
     )
+    from lerobot_scvla.policy.keyframe_slow_system import NO_GRASP_FOUND
     from lerobot_scvla.rollout_log import ExpertCall
 
     example = load_example("keyframe_tasks")
@@ -72,7 +73,9 @@ def test_expert_figures_count_the_grasp_experts_grasps_and_pulls(tmp_path):
     record(1_000_001, 2, EXPERT_PRE_GRASP, scores={GRASP_MOVE: 0.04, PULL_AIMED: 0.0}, calls=[call])
     record(1_000_001, 3, EXPERT_GRASP, dx=0.03)
     record(1_000_002, 2, NO_GRASP, calls=[call])
+    record(1_000_003, 3, f"correction 1 (gripper); {NO_GRASP_FOUND}", calls=[call])  # the slow system's
+    record(1_000_003, 5, f"on track; {EXPERT_PULL}")
     figures = example.expert_figures(log, image_size=64)
-    assert figures == {task: {"grasps_placed": 2, "no_grasp_found": 1, "pulls_aimed": 1,
+    assert figures == {task: {"grasps_placed": 2, "no_grasp_found": 2, "pulls_aimed": 2,
                               "no_pull_direction": 1, "grasp_moved_cm_median": 6.0,
                               "grasp_error_cm_median": 2.0, "expert_seconds_median": 0.25}}  # fmt: skip
