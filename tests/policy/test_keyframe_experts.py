@@ -145,36 +145,50 @@ def test_max_corrections_caps_the_experts_grasps_and_a_stop_is_no_grasp():
         KeyframeFastThenExperts(expert).step(_obs(), EpisodeState())
 
 
-def test_the_policy_builds_the_row_for_a_7dof_action_and_logs_its_keyframes(tmp_path):
+def _grasp_policy(log, answers, **config):
+    """A tiny 7-DoF SC-VLA policy with the grasp expert (scripted) whose fast system answers ``answers``."""
     from lerobot.configs.types import FeatureType, PolicyFeature
 
-    from lerobot_scvla import keys
     from lerobot_scvla.policy.modeling_scvla import SCVLAPolicy
-    from lerobot_scvla.policy.processor_steps import POSE_OFFSET, POSE_SCALE
-    from lerobot_scvla.rollout_log import PolicyAttemptRecord, read_records
     from tests.policy.conftest import small_config
 
-    log = tmp_path / "rollout.jsonl"
-    cfg = small_config(
-        gripper_action=True, ablations={"slow_system": "fast_then_experts"}, rollout_log=str(log)
-    )
+    cfg = small_config(gripper_action=True, rollout_log=str(log), **config)
     cfg.experts.name = "grasp"
     cfg.input_features = {cfg.front_key: PolicyFeature(type=FeatureType.VISUAL, shape=(3, 32, 32))}
     cfg.output_features = {"action": PolicyFeature(type=FeatureType.ACTION, shape=(10,))}
     policy = SCVLAPolicy(cfg)
-    assert isinstance(policy.slow_system, KeyframeFastThenExperts)
     assert isinstance(policy.slow_system.expert, GraspExpert)
     policy.slow_system.expert = _Expert()
-    pose = np.concatenate([np.zeros(3), UP, FORWARD])
-    answers = [np.append(pose, OPEN), np.append(pose, CLOSED), np.append(pose, OPEN)]
     policy.fast_pose = lambda b, i, t, spent: answers.pop(0)
     policy.reset()
+    return policy
+
+
+def _send(policy, n, offset, scale):
+    """The keyframes the policy sends at indices 0 .. n - 1 (pose normalization ``offset``, ``scale``)."""
+    from lerobot_scvla import keys
+    from lerobot_scvla.policy.processor_steps import POSE_OFFSET, POSE_SCALE
+
     sent = []
-    for index in range(4):
-        batch = {cfg.front_key: torch.zeros(1, 3, 32, 32), "task": ["take the usb stick out of the computer"],
+    for index in range(n):
+        batch = {policy.config.front_key: torch.zeros(1, 3, 32, 32),
+                 "task": ["take the usb stick out of the computer"],
                  keys.OBS_KEYFRAME_INDEX: torch.tensor([[float(index)]]),
-                 POSE_OFFSET: torch.zeros(1, 9), POSE_SCALE: torch.ones(1, 9)}  # fmt: skip
-        sent.append(policy.select_action(batch)[0])
+                 POSE_OFFSET: torch.as_tensor(offset)[None].float(),
+                 POSE_SCALE: torch.as_tensor(scale)[None].float()}  # fmt: skip
+        sent.append(policy.select_action(batch)[0].double().numpy())
+    return sent
+
+
+def test_the_policy_builds_the_row_for_a_7dof_action_and_logs_its_keyframes(tmp_path):
+    from lerobot_scvla.rollout_log import PolicyAttemptRecord, read_records
+
+    log = tmp_path / "rollout.jsonl"
+    pose = np.concatenate([np.zeros(3), UP, FORWARD])
+    answers = [np.append(pose, OPEN), np.append(pose, CLOSED), np.append(pose, OPEN)]
+    policy = _grasp_policy(log, answers, ablations={"slow_system": "fast_then_experts"})
+    assert isinstance(policy.slow_system, KeyframeFastThenExperts)
+    sent = _send(policy, 4, np.zeros(9), np.ones(9))
     assert [float(a[9]) for a in sent] == [OPEN, OPEN, CLOSED, OPEN]  # open, pre-grasp, grasp, pull
     records = [r for r in read_records(log) if isinstance(r, PolicyAttemptRecord)]
     assert [r.decision for r in records][1:] == [EXPERT_PRE_GRASP, EXPERT_GRASP, EXPERT_PULL]
@@ -278,34 +292,15 @@ def test_the_models_correction_goes_as_it_is_when_it_is_no_grasp_or_the_expert_f
 
 
 def test_the_policys_slow_system_sends_the_experts_pre_grasp_grasp_and_pull_as_one_move(tmp_path):
-    from lerobot.configs.types import FeatureType, PolicyFeature
-
-    from lerobot_scvla import keys
-    from lerobot_scvla.policy.modeling_scvla import SCVLAPolicy
-    from lerobot_scvla.policy.processor_steps import POSE_OFFSET, POSE_SCALE
     from lerobot_scvla.rollout_log import PolicyAttemptRecord, read_records
-    from tests.policy.conftest import small_config
 
     log = tmp_path / "rollout.jsonl"
-    cfg = small_config(gripper_action=True, rollout_log=str(log))
-    cfg.experts.name = "grasp"
-    cfg.input_features = {cfg.front_key: PolicyFeature(type=FeatureType.VISUAL, shape=(3, 32, 32))}
-    cfg.output_features = {"action": PolicyFeature(type=FeatureType.ACTION, shape=(10,))}
-    policy = SCVLAPolicy(cfg)
+    answers = [USB[0], USB[2], USB[3], USB[4]]  # approach, grasp, pull (opens at its end), retreat
+    policy = _grasp_policy(log, answers)
     assert isinstance(policy.slow_system, KeyframeSlowSystem)
-    policy.slow_system.expert = _Expert()
     # after the approach: on track; after the grasp: failed; after the expert's pull: on track
     policy.slow_system.model = model = _SlowModel(["yes", "no", "yes"], [0.0, 0.0, 0.8])
-    answers = [USB[0], USB[2], USB[3], USB[4]]  # approach, grasp, pull (opens at its end), retreat
-    policy.fast_pose = lambda b, i, t, spent: answers.pop(0)
-    policy.reset()
-    sent = []
-    for index in range(6):
-        batch = {cfg.front_key: torch.zeros(1, 3, 32, 32), "task": ["take the usb stick out of the computer"],
-                 keys.OBS_KEYFRAME_INDEX: torch.tensor([[float(index)]]),
-                 POSE_OFFSET: torch.from_numpy(OFFSET)[None].float(),
-                 POSE_SCALE: torch.from_numpy(SCALE)[None].float()}  # fmt: skip
-        sent.append(policy.select_action(batch)[0].double().numpy())
+    sent = _send(policy, 6, OFFSET, SCALE)
     assert [float(a[9]) for a in sent] == [OPEN, CLOSED, OPEN, CLOSED, OPEN, OPEN]
     records = [r for r in read_records(log) if isinstance(r, PolicyAttemptRecord)]
     decisions = [r.decision for r in records]
