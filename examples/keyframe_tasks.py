@@ -206,9 +206,7 @@ def expert_figures(log: Path, image_size: int) -> dict[str, object]:
     """
     import numpy as np
 
-    from lerobot_scvla.policy.keyframe_experts import (
-        NO_GRASP,
-    )
+    from lerobot_scvla.policy.keyframe_experts import NO_GRASP
     from lerobot_scvla.policy.keyframe_grasping import (
         EXPERT_GRASP,
         EXPERT_PULL,

@@ -17,7 +17,7 @@ import torch
 
 from lerobot_scvla import keys
 from lerobot_scvla.policy.keyframe_experts import FAST, KeyframeFastThenExperts
-from lerobot_scvla.policy.keyframe_grasping import EXPERT_GRASP, holding_keyframe, is_grasp
+from lerobot_scvla.policy.keyframe_grasping import holding_keyframe, is_grasp, pending_grasp
 from lerobot_scvla.policy.keyframe_slow_system import KeyframeMemory, keyframe_slow_system
 from lerobot_scvla.policy.rollout_logging import batch_int
 
@@ -74,14 +74,16 @@ def _checked_keyframe(
     While the part it placed a grasp on is held, the fast keyframes after a "yes" move with the part.
     """
     trace, name = policy.slow_system.trace, policy.slow_system.name
-    if memory.pending is not None:
-        action, memory.pending = memory.pending, None
-        trace.decision = EXPERT_GRASP
-        return action, name
+    grasp = pending_grasp(memory, trace)
+    if grasp is not None:
+        return grasp, name
+    checks = memory.front is not None and memory.action is not None and policy.config.slow.max_corrections > 0
+    if not checks and memory.offset is None:  # the fast system alone (the Fast row): nothing else to read
+        return fast(), FAST
     obs = policy.slow_observation(batch, i, attempt=index)
     if memory.held is not None:
         return holding_keyframe(fast(), obs.normalizer, memory, trace), name
-    if memory.front is not None and memory.action is not None and policy.config.slow.max_corrections > 0:
+    if checks:
         checker = keyframe_slow_system(policy.slow_system, policy.config.ablations.slow_system)
         decision = checker.after_keyframe(memory.observed(obs, front), memory)
         trace.decision = decision.reason

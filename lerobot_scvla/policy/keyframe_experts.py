@@ -22,10 +22,10 @@ from numpy.typing import NDArray
 from lerobot_scvla import pose as pose_lib
 from lerobot_scvla.policy.configuration_blocks import FAST_THEN_EXPERTS
 from lerobot_scvla.policy.keyframe_grasping import (
-    EXPERT_GRASP,
     EXPERT_PRE_GRASP,
     holding_keyframe,
     is_grasp,
+    pending_grasp,
     place_grasp,
 )
 from lerobot_scvla.policy.keyframe_slow_system import KeyframeMemory
@@ -63,10 +63,9 @@ class KeyframeFastThenExperts(FastThenExpertsSlowSystem):
             memory: the episode's memory (the pending grasp and the held part's offset are kept there).
             fast: asks the fast system for its next keyframe.
         """
-        if memory.pending is not None:
-            action, memory.pending = memory.pending, None
-            self.trace.decision = EXPERT_GRASP
-            return action, self.name
+        grasp = pending_grasp(memory, self.trace)
+        if grasp is not None:
+            return grasp, self.name
         action = np.asarray(fast(), np.float64)
         if memory.offset is not None:
             return holding_keyframe(action, obs.normalizer, memory, self.trace), self.name

@@ -104,6 +104,14 @@ def place_grasp(
     return np.append(obs.normalizer.normalize(pre), 1.0)
 
 
+def pending_grasp(memory: KeyframeMemory, trace: SlowTrace) -> NDArray[np.float64] | None:
+    """The expert's grasp placed with the last keyframe (its pre-grasp), to send now as it is, or ``None``."""
+    action, memory.pending = memory.pending, None
+    if action is not None:
+        trace.decision = EXPERT_GRASP
+    return action
+
+
 def holding_keyframe(
     action: NDArray[np.float64], normalizer: PoseNormalizer, memory: KeyframeMemory, trace: SlowTrace
 ) -> NDArray[np.float64]:
@@ -141,6 +149,7 @@ __all__ = [
     "holding_keyframe",
     "is_grasp",
     "is_open",
+    "pending_grasp",
     "place_grasp",
     "release_hold",
 ]

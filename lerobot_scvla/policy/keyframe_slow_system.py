@@ -97,7 +97,7 @@ class KeyframeMemory:
             raise ValueError("No keyframe has been sent in this episode yet; there is nothing to check.")
         obs.images = {prompts.FRONT_IMAGE: self.front, prompts.END_STATE_IMAGE: front}
         obs.executed_pose = obs.normalizer.unnormalize(self.action[:POSE_DIM])
-        obs.executed_gripper_open = bool(self.action[POSE_DIM] > 0) if len(self.action) > POSE_DIM else None
+        obs.executed_gripper_open = is_open(self.action) if len(self.action) > POSE_DIM else None
         return obs
 
 
