@@ -32,6 +32,7 @@ from typing import Any
 
 from lerobot_scvla import keys
 from lerobot_scvla.eval_runner import EnvFlags, EvalResult, format_table, run_lerobot_eval
+from lerobot_scvla.held_out_tables import training_summary
 from lerobot_scvla.policy.text import prompts
 from lerobot_scvla.results_file import provenance
 from lerobot_scvla.rollout_log import EnvAttemptRecord, read_records
@@ -225,6 +226,7 @@ def main(argv: list[str] | None = None) -> dict[str, Any]:
 
     results: dict[str, Any] = {"checkpoint": str(args.checkpoint), "episodes_per_category": args.episodes}
     results.update(provenance())  # the command line, commit, lock and versions
+    results["training"] = training_summary(args.checkpoint)  # what the checkpoint learned from
     if args.test_root is not None:
         held = detection_accuracy(
             args.checkpoint, args.test_root, args.test_repo_id, args.detection_limit, args.detect_threshold

@@ -8,7 +8,8 @@ A document marks a generated table with two comments; everything between them is
 
 A marker naming several files (``<!-- results-table: a.json b.json -->``) compares runs of the same rows on
 the same scenes (another thread count, machine or commit): each row's success in each file, and how many
-episodes came out differently from the first file's.
+episodes came out differently from the first file's. Held-out cause files
+(:mod:`lerobot_scvla.held_out_tables`) render as their confusion matrix, several of them as a row each.
 
 ``scvla-results-tables`` (or ``make tables``) rewrites every marked table of the README and ``docs/*.md`` from
 its file; ``scvla-results-tables --check`` only reports the tables that differ (a test runs it), so a table
@@ -22,6 +23,7 @@ import re
 from collections.abc import Sequence
 from pathlib import Path
 
+from lerobot_scvla.held_out_tables import is_held_out, render_cause_comparison, render_cause_confusion
 from lerobot_scvla.results_file import ResultsFile, RunResult, paired_difference
 
 MARKER = re.compile(
@@ -137,8 +139,18 @@ def render_runs_comparison(files: Sequence[ResultsFile]) -> str:
     return "\n".join([*lines, "", footer]) + "\n"
 
 
+def _render_comparison(paths: Sequence[Path]) -> str:
+    """Several results files in one table: held-out cause figures (a row per file) or evaluations' rows."""
+    import json
+
+    data = [json.loads(p.read_text()) for p in paths]
+    if all(is_held_out(d) for d in data):
+        return render_cause_comparison(data)
+    return render_runs_comparison([ResultsFile.load(p) for p in paths])
+
+
 def render_file(path: Path) -> str:
-    """The table of one results file: an evaluation's rows, a keyframe evaluation's or a CPL comparison's."""
+    """The table of one results file: evaluation rows, keyframe rows, a CPL comparison or a cause matrix."""
     import json
 
     from lerobot_scvla.cpl.compare import RESULTS_KIND as CPL_KIND
@@ -146,6 +158,8 @@ def render_file(path: Path) -> str:
     from lerobot_scvla.robot.keyframe_eval import RESULTS_KIND, render_results_table
 
     data = json.loads(Path(path).read_text())
+    if is_held_out(data):
+        return render_cause_confusion(data)
     if data.get("kind") == RESULTS_KIND:
         return render_results_table(data)
     if data.get("kind") == CPL_KIND:
@@ -163,7 +177,7 @@ def update_document(path: str | Path, root: str | Path | None = None) -> tuple[s
     def replace(m: re.Match[str]) -> str:
         paths = m.group("path").split()
         if len(paths) > 1:
-            table = render_runs_comparison([ResultsFile.load(root / p) for p in paths])
+            table = _render_comparison([root / p for p in paths])
         else:
             table = render_file(root / paths[0])
         if table != m.group("body"):

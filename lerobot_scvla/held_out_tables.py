@@ -1,0 +1,136 @@
+"""Tables of the slow system's held-out cause figures (``examples/figure_slow_system.py --detection_only``).
+
+A held-out results file holds, under ``held_out``, detection and cause accuracy per true cause and the cause's
+confusion matrix on a test-split dataset's frames, and under ``training`` what the checkpoint was trained on
+(:func:`training_summary`). One file renders as its confusion matrix (:func:`render_cause_confusion`); several
+named in one marker render as a row each (:func:`render_cause_comparison`), for checkpoints asked about the
+same held-out frames.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+HELD_OUT_KEY = "held_out"
+
+
+def is_held_out(data: Mapping[str, Any]) -> bool:
+    """Whether a results file's JSON holds held-out detection and cause figures."""
+    return isinstance(data.get(HELD_OUT_KEY), dict) and "cause" in data[HELD_OUT_KEY]
+
+
+def training_summary(checkpoint: str | Path) -> dict[str, Any]:
+    """What an SC-VLA checkpoint was trained on, read from its ``train_config.json`` (``{}`` if absent).
+
+    Returns:
+        ``dataset`` (repo id), ``steps``, ``batch_size``, ``families`` (the prompt families' sampling
+        weights, those above zero), ``cause_balance``, ``view_rotation_deg`` and the tiny backbone's
+        ``image_grid`` (``None`` for another backbone).
+    """
+    path = Path(checkpoint) / "train_config.json"
+    if not path.is_file():
+        return {}
+    cfg = json.loads(path.read_text())
+    policy = cfg.get("policy", {})
+    co = policy.get("cofinetune", {})
+    families = {
+        name: co[f"{name}_weight"]
+        for name in ("fast", "detect", "cause", "correct")
+        if co.get(f"{name}_weight", 0) > 0
+    }
+    return {
+        "dataset": cfg.get("dataset", {}).get("repo_id"),
+        "steps": cfg.get("steps"),
+        "batch_size": cfg.get("batch_size"),
+        "families": families,
+        "cause_balance": co.get("cause_balance"),
+        "view_rotation_deg": policy.get("augment", {}).get("view_rotation_deg"),
+        "image_grid": policy.get("tiny", {}).get("image_grid") if policy.get("backbone") == "tiny" else None,
+    }
+
+
+def _training_label(data: Mapping[str, Any]) -> str:
+    t = data.get("training") or {}
+    if not t:
+        return f"`{data.get('checkpoint', '?')}`"
+    families = t.get("families") or {}
+    fam = (
+        "all prompts"
+        if len(families) == 4 and len(set(families.values())) == 1
+        else ", ".join(f"{k} {v:g}" for k, v in families.items())
+    )
+    parts = [f"`{t.get('dataset')}`", f"{t.get('steps')} steps × {t.get('batch_size')}", fam]
+    if t.get("image_grid"):
+        parts.append(f"{t['image_grid']}×{t['image_grid']} image tokens")
+    if t.get("view_rotation_deg"):
+        parts.append(f"view rotation {t['view_rotation_deg']:g}°")
+    if t.get("cause_balance"):
+        parts.append("cause balance")
+    return ", ".join(parts)
+
+
+def _footer(files: Sequence[Mapping[str, Any]]) -> str:
+    return (
+        "Commands: "
+        + "; ".join(
+            f"`{' '.join(d.get('command', []))}` (commit `{str(d.get('commit', '?'))[:12]}`, "
+            f"{str(d.get('created', '?'))[:10]})"
+            for d in files
+        )
+        + "."
+    )
+
+
+def render_cause_confusion(data: Mapping[str, Any]) -> str:
+    """One checkpoint's cause on held-out failures: a row per true cause, its answers and its accuracy."""
+    held = data[HELD_OUT_KEY]
+    words = list(held["cause_confusion"])
+    lines = [
+        f"| true cause (held-out failures) | {' | '.join(words)} | accuracy |",
+        "|---|" + "---|" * len(words) + "---|",
+    ]
+    for truth in words:
+        row = held["cause_confusion"][truth]
+        cells = [f"{truth} ({held['cause_n'][truth]})", *(str(row.get(w, 0)) for w in words)]
+        lines.append("| " + " | ".join([*cells, f"{held['cause'][truth]:.2f}"]) + " |")
+    trained = f"Trained on {_training_label(data)}. " if data.get("training") else ""
+    return "\n".join([*lines, "", trained + _footer([data])]) + "\n"
+
+
+def render_cause_comparison(files: Sequence[Mapping[str, Any]]) -> str:
+    """Several checkpoints asked about the same held-out frames: cause accuracy per cause, detection AUC.
+
+    The AUC is left out (``—``) for a checkpoint that was not trained to detect.
+
+    Raises:
+        ValueError: if the files did not ask about the same number of failures per cause.
+    """
+    counts = [f[HELD_OUT_KEY]["cause_n"] for f in files]
+    if any(c != counts[0] for c in counts[1:]):
+        raise ValueError(
+            f"The held-out files asked about different failures ({counts}); compare files of one test set."
+        )
+    words = list(counts[0])
+    head = " | ".join(f"{w} ({counts[0][w]})" for w in words)
+    lines = [f"| trained on | cause: {head} | lowest | detection AUC |", "|---|" + "---|" * (len(words) + 2)]
+    for data in files:
+        held = data[HELD_OUT_KEY]
+        acc = [held["cause"][w] for w in words]
+        auc = held.get("auc_done_vs_failed")
+        cells = [_training_label(data), *(f"{a:.2f}" for a in acc), f"{min(acc):.2f}"]
+        detect_trained = "detect" in (data.get("training") or {}).get("families", {"detect": 1})
+        cells.append(f"{auc:.3f}" if detect_trained and auc is not None and auc == auc else "—")
+        lines.append("| " + " | ".join(cells) + " |")
+    return "\n".join([*lines, "", _footer(files)]) + "\n"
+
+
+__all__ = [
+    "HELD_OUT_KEY",
+    "is_held_out",
+    "render_cause_comparison",
+    "render_cause_confusion",
+    "training_summary",
+]
