@@ -10,9 +10,12 @@ same held-out frames.
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
+
+from lerobot_scvla.policy.configuration_blocks import CoFinetuneConfig
 
 HELD_OUT_KEY = "held_out"
 
@@ -38,7 +41,7 @@ def training_summary(checkpoint: str | Path) -> dict[str, Any]:
     co = policy.get("cofinetune", {})
     families = {
         name: co[f"{name}_weight"]
-        for name in ("fast", "detect", "cause", "correct")
+        for name in CoFinetuneConfig().family_weights
         if co.get(f"{name}_weight", 0) > 0
     }
     return {
@@ -59,7 +62,7 @@ def _training_label(data: Mapping[str, Any]) -> str:
     families = t.get("families") or {}
     fam = (
         "all prompts"
-        if len(families) == 4 and len(set(families.values())) == 1
+        if len(families) == len(CoFinetuneConfig().family_weights) and len(set(families.values())) == 1
         else ", ".join(f"{k} {v:g}" for k, v in families.items())
     )
     parts = [f"`{t.get('dataset')}`", f"{t.get('steps')} steps × {t.get('batch_size')}", fam]
@@ -121,8 +124,9 @@ def render_cause_comparison(files: Sequence[Mapping[str, Any]]) -> str:
         acc = [held["cause"][w] for w in words]
         auc = held.get("auc_done_vs_failed")
         cells = [_training_label(data), *(f"{a:.2f}" for a in acc), f"{min(acc):.2f}"]
-        detect_trained = "detect" in (data.get("training") or {}).get("families", {"detect": 1})
-        cells.append(f"{auc:.3f}" if detect_trained and auc is not None and auc == auc else "—")
+        families = (data.get("training") or {}).get("families")  # None: not recorded, assume it detects
+        detect_trained = families is None or "detect" in families
+        cells.append(f"{auc:.3f}" if detect_trained and auc is not None and not math.isnan(auc) else "—")
         lines.append("| " + " | ".join(cells) + " |")
     return "\n".join([*lines, "", _footer(files)]) + "\n"
 
