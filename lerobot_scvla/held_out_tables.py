@@ -31,7 +31,7 @@ def training_summary(checkpoint: str | Path) -> dict[str, Any]:
     Returns:
         ``dataset`` (repo id), ``steps``, ``batch_size``, ``families`` (the prompt families' sampling
         weights, those above zero), ``cause_balance``, ``view_rotation_deg`` and the tiny backbone's
-        ``image_grid`` (``None`` for another backbone).
+        ``image_grid`` and ``vision_trainable_stages`` (``None`` for another backbone).
     """
     path = Path(checkpoint) / "train_config.json"
     if not path.is_file():
@@ -39,6 +39,7 @@ def training_summary(checkpoint: str | Path) -> dict[str, Any]:
     cfg = json.loads(path.read_text())
     policy = cfg.get("policy", {})
     co = policy.get("cofinetune", {})
+    tiny = policy.get("tiny", {}) if policy.get("backbone") == "tiny" else {}
     families = {
         name: co[f"{name}_weight"]
         for name in CoFinetuneConfig().family_weights
@@ -51,7 +52,8 @@ def training_summary(checkpoint: str | Path) -> dict[str, Any]:
         "families": families,
         "cause_balance": co.get("cause_balance"),
         "view_rotation_deg": policy.get("augment", {}).get("view_rotation_deg"),
-        "image_grid": policy.get("tiny", {}).get("image_grid") if policy.get("backbone") == "tiny" else None,
+        "image_grid": tiny.get("image_grid"),
+        "vision_trainable_stages": tiny.get("vision_trainable_stages"),
     }
 
 
@@ -68,6 +70,8 @@ def _training_label(data: Mapping[str, Any]) -> str:
     parts = [f"`{t.get('dataset')}`", f"{t.get('steps')} steps × {t.get('batch_size')}", fam]
     if t.get("image_grid"):
         parts.append(f"{t['image_grid']}×{t['image_grid']} image tokens")
+    if t.get("vision_trainable_stages"):
+        parts.append(f"the encoder's last {t['vision_trainable_stages']} stages trained")
     if t.get("view_rotation_deg"):
         parts.append(f"view rotation {t['view_rotation_deg']:g}°")
     if t.get("cause_balance"):

@@ -79,17 +79,21 @@ def test_training_summary_reads_the_checkpoint_train_config(tmp_path: Path) -> N
             },
             "augment": {"view_rotation_deg": 5.0},
             "backbone": "tiny",
-            "tiny": {"image_grid": 8},
+            "tiny": {"image_grid": 8, "vision_trainable_stages": 2},
         },
     }
     (tmp_path / "train_config.json").write_text(json.dumps(cfg))
     summary = training_summary(tmp_path)
     assert summary["families"] == {"cause": 2.0} and summary["steps"] == 40
     assert summary["view_rotation_deg"] == 5.0 and summary["image_grid"] == 8
+    assert summary["vision_trainable_stages"] == 2
     table = render_cause_confusion(
         {**_held({"position": 1, "rotation": 1, "both": 1}, CONFUSION), "training": summary}
     )
-    assert "Trained on `local/x`, 40 steps × 4, cause 2, 8×8 image tokens, view rotation 5°." in table
+    assert (
+        "Trained on `local/x`, 40 steps × 4, cause 2, 8×8 image tokens, the encoder's last 2 stages trained, "
+        "view rotation 5°." in table
+    )
 
 
 def test_documents_regenerate_held_out_tables(tmp_path: Path) -> None:
