@@ -15,6 +15,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from lerobot.utils.constants import TRAINING_STATE_DIR, TRAINING_STEP
+
 from lerobot_scvla.policy.configuration_blocks import CoFinetuneConfig
 
 HELD_OUT_KEY = "held_out"
@@ -29,14 +31,18 @@ def training_summary(checkpoint: str | Path) -> dict[str, Any]:
     """What an SC-VLA checkpoint was trained on, read from its ``train_config.json`` (``{}`` if absent).
 
     Returns:
-        ``dataset`` (repo id), ``steps``, ``batch_size``, ``families`` (the prompt families' sampling
-        weights, those above zero), ``cause_balance``, ``view_rotation_deg`` and the tiny backbone's
-        ``image_grid`` and ``vision_trainable_stages`` (``None`` for another backbone).
+        ``dataset`` (repo id), ``steps`` (the run's schedule), ``trained_steps`` (the step this checkpoint
+        was saved at, from LeRobot's ``training_state/training_step.json`` beside it; ``None`` if absent),
+        ``batch_size``, ``families`` (the prompt families' sampling weights, those above zero),
+        ``cause_balance``, ``view_rotation_deg`` and the tiny backbone's ``image_grid`` and
+        ``vision_trainable_stages`` (``None`` for another backbone).
     """
     path = Path(checkpoint) / "train_config.json"
     if not path.is_file():
         return {}
     cfg = json.loads(path.read_text())
+    step_file = Path(checkpoint).parent / TRAINING_STATE_DIR / TRAINING_STEP
+    trained_steps = json.loads(step_file.read_text()).get("step") if step_file.is_file() else None
     policy = cfg.get("policy", {})
     co = policy.get("cofinetune", {})
     tiny = policy.get("tiny", {}) if policy.get("backbone") == "tiny" else {}
@@ -48,6 +54,7 @@ def training_summary(checkpoint: str | Path) -> dict[str, Any]:
     return {
         "dataset": cfg.get("dataset", {}).get("repo_id"),
         "steps": cfg.get("steps"),
+        "trained_steps": trained_steps,
         "batch_size": cfg.get("batch_size"),
         "families": families,
         "cause_balance": co.get("cause_balance"),
@@ -67,7 +74,10 @@ def _training_label(data: Mapping[str, Any]) -> str:
         if len(families) == len(CoFinetuneConfig().family_weights) and len(set(families.values())) == 1
         else ", ".join(f"{k} {v:g}" for k, v in families.items())
     )
-    parts = [f"`{t.get('dataset')}`", f"{t.get('steps')} steps × {t.get('batch_size')}", fam]
+    steps = t.get("steps")
+    trained = t.get("trained_steps")
+    schedule = f"{trained} of {steps} steps" if trained is not None and trained != steps else f"{steps} steps"
+    parts = [f"`{t.get('dataset')}`", f"{schedule} × {t.get('batch_size')}", fam]
     if t.get("image_grid"):
         parts.append(f"{t['image_grid']}×{t['image_grid']} image tokens")
     if t.get("vision_trainable_stages"):

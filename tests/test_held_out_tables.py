@@ -86,7 +86,7 @@ def test_training_summary_reads_the_checkpoint_train_config(tmp_path: Path) -> N
     summary = training_summary(tmp_path)
     assert summary["families"] == {"cause": 2.0} and summary["steps"] == 40
     assert summary["view_rotation_deg"] == 5.0 and summary["image_grid"] == 8
-    assert summary["vision_trainable_stages"] == 2
+    assert summary["vision_trainable_stages"] == 2 and summary["trained_steps"] is None
     table = render_cause_confusion(
         {**_held({"position": 1, "rotation": 1, "both": 1}, CONFUSION), "training": summary}
     )
@@ -94,6 +94,27 @@ def test_training_summary_reads_the_checkpoint_train_config(tmp_path: Path) -> N
         "Trained on `local/x`, 40 steps × 4, cause 2, 8×8 image tokens, the encoder's last 2 stages trained, "
         "view rotation 5°." in table
     )
+
+
+ALL_RIGHT = {"position": 1.0, "rotation": 1.0, "both": 1.0}
+
+
+def test_training_summary_says_when_a_checkpoint_is_mid_run(tmp_path: Path) -> None:
+    """A checkpoint saved before the end of its run is labelled with its own step, not the run's length."""
+    model = tmp_path / "checkpoints" / "004000" / "pretrained_model"
+    model.mkdir(parents=True)
+    cfg = {"dataset": {"repo_id": "local/x"}, "steps": 16000, "batch_size": 8, "policy": {}}
+    (model / "train_config.json").write_text(json.dumps(cfg))
+    state = model.parent / "training_state"
+    state.mkdir()
+    (state / "training_step.json").write_text(json.dumps({"step": 4000}))
+    summary = training_summary(model)
+    assert summary["trained_steps"] == 4000 and summary["steps"] == 16000
+    table = render_cause_confusion({**_held(ALL_RIGHT, CONFUSION), "training": summary})
+    assert "Trained on `local/x`, 4000 of 16000 steps × 8, " in table
+    (state / "training_step.json").write_text(json.dumps({"step": 16000}))
+    table = render_cause_confusion({**_held(ALL_RIGHT, CONFUSION), "training": training_summary(model)})
+    assert "Trained on `local/x`, 16000 steps × 8, " in table
 
 
 def test_documents_regenerate_held_out_tables(tmp_path: Path) -> None:
