@@ -41,8 +41,14 @@ def training_summary(checkpoint: str | Path) -> dict[str, Any]:
     if not path.is_file():
         return {}
     cfg = json.loads(path.read_text())
-    step_file = Path(checkpoint).parent / TRAINING_STATE_DIR / TRAINING_STEP
-    trained_steps = json.loads(step_file.read_text()).get("step") if step_file.is_file() else None
+    state_dir = Path(checkpoint).parent / TRAINING_STATE_DIR
+    trained_steps = None
+    if (state_dir / TRAINING_STEP).is_file():
+        # LeRobot's own reader; imported here because its module loads the policy stack (about 6 s), which
+        # the tables CLI, importing this module, never needs.
+        from lerobot.common.train_utils import load_training_step
+
+        trained_steps = load_training_step(state_dir)
     policy = cfg.get("policy", {})
     co = policy.get("cofinetune", {})
     tiny = policy.get("tiny", {}) if policy.get("backbone") == "tiny" else {}
