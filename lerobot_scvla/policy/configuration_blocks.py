@@ -300,6 +300,11 @@ class AblationsConfig:
         keyframe_step: on keyframe data that carries ``observation.keyframe.index``, the fast prompt names
             the keyframe's step in the plan (RLBench keyframe agents' timestep); ``false``: the paper's fast
             prompt (the step is then seen only in the image).
+        cause_surface: the cause prompt also quotes the direction the surface faces at the executed contact,
+            the rotation expert's plane fit to the depth map there, in the bins of the pose's up direction
+            (:mod:`lerobot_scvla.policy.contact_surface`); needs ``observation.images.depth`` and
+            ``observation.camera.intrinsics``. Articulated tasks only (the keyframe cause prompt is
+            unchanged). ``false``: the paper's cause prompt.
     """
 
     slow_system: str = "model"
@@ -310,6 +315,7 @@ class AblationsConfig:
     max_new_tokens: int = 96
     bin_label_sigma: float = 0.0
     keyframe_step: bool = True
+    cause_surface: bool = False
 
     def __post_init__(self) -> None:
         if self.slow_system not in SLOW_SYSTEMS:

@@ -92,6 +92,10 @@ def make_scvla_pre_post_processors(
             end_state_key=config.end_state_key,
             keyframes=config.with_gripper,
             step_prompts=config.ablations.keyframe_step,
+            cause_surface=config.ablations.cause_surface,
+            depth_key=config.experts.depth_key,
+            depth_unit=config.experts.depth_unit,
+            intrinsics_key=config.experts.intrinsics_key,
         ),
         TokenizePromptsStep(
             backbone=config.backbone,

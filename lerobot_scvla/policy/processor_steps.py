@@ -32,6 +32,7 @@ from lerobot.processor import ProcessorStep, ProcessorStepRegistry
 
 from lerobot_scvla import keys
 from lerobot_scvla import pose as pose_lib
+from lerobot_scvla.policy import contact_surface
 from lerobot_scvla.policy.text import pose_text, prompts
 from lerobot_scvla.schema import FailureCause
 
@@ -309,12 +310,22 @@ class PromptStep(SameFeaturesStep):
             keyframes that carries ``observation.keyframe.index`` (the keyframe builders' datasets); a
             checkpoint trained without the column keeps the paper's fast prompt, even where the env
             observes the index.
+        cause_surface: the cause prompt quotes the surface at the executed contact, fitted to
+            ``depth_key`` (:mod:`lerobot_scvla.policy.contact_surface`; ``--policy.ablations.cause_surface``;
+            articulated tasks only).
+        depth_key: the depth image of the surface fit.
+        depth_unit: its unit as loaded, ``m`` or ``mm``.
+        intrinsics_key: the depth image's camera matrix.
     """
 
     end_state_key: str = keys.END_STATE
     keyframes: bool = False
     step_prompts: bool = True
     keyframe_steps: bool = False
+    cause_surface: bool = False
+    depth_key: str = keys.DEPTH
+    depth_unit: str = "m"
+    intrinsics_key: str = keys.INTRINSICS
 
     @override
     def __call__(self, transition: EnvTransition) -> EnvTransition:
@@ -351,6 +362,9 @@ class PromptStep(SameFeaturesStep):
             (gripper.reshape(batch, -1)[:, 0] > 0.5).tolist() if isinstance(gripper, torch.Tensor) else None
         )
         cand_bins, cand_index, cand_valid = self._candidates(obs, comp, action, batch)
+        surface = (
+            self._surface_bins(obs, batch) if slow_inputs and self.cause_surface and not keyframe else None
+        )
 
         rendered: list[dict[str, dict[str, Any]]] = []
         for i in range(batch):
@@ -373,7 +387,9 @@ class PromptStep(SameFeaturesStep):
                     "answer": prompts.detect_answer(success[i] == 1) if labelled else None,
                 }
                 families[prompts.CAUSE] = {
-                    "text": prompts.render_cause_prompt(task, attempt_bins[i], keyframe, quoted),
+                    "text": prompts.render_cause_prompt(
+                        task, attempt_bins[i], keyframe, quoted, False if surface is None else surface[i]
+                    ),
                     "answer": prompts.cause_answer(frame_cause, keyframe) if answerable else None,
                 }
                 if keyframe and answerable and action_bins is not None:
@@ -395,6 +411,43 @@ class PromptStep(SameFeaturesStep):
         new = transition.copy()
         new[TransitionKey.COMPLEMENTARY_DATA] = comp
         return new
+
+    def _surface_bins(self, obs: dict[str, Any], batch: int) -> list[list[int] | None]:
+        """Per row, the bins of the surface at the executed contact (``None`` where no plane fits)."""
+        missing = [k for k in (self.depth_key, self.intrinsics_key, keys.ATTEMPT_POSE) if k not in obs]
+        if missing:
+            raise ValueError(
+                "The cause prompt quotes the surface at the contact (--policy.ablations.cause_surface=true), "
+                f"which needs {', '.join(missing)}; the batch lacks them. Train on a dataset of the "
+                "library's builders (they store depth and intrinsics) or turn the option off."
+            )
+        to_m = 1e-3 if self.depth_unit == "mm" else 1.0
+        depth = (
+            obs[self.depth_key]
+            .detach()
+            .to("cpu", torch.float32)
+            .reshape(batch, *obs[self.depth_key].shape[-2:])
+        )
+        intr = obs[self.intrinsics_key].detach().to("cpu", torch.float64).reshape(batch, 3, 3)
+        ext = obs.get(keys.EXTRINSICS)
+        ext = (
+            ext.detach().to("cpu", torch.float64).reshape(batch, 3, 4)
+            if isinstance(ext, torch.Tensor)
+            else None
+        )
+        pose = obs[keys.ATTEMPT_POSE].detach().to("cpu", torch.float64).reshape(batch, -1)
+        scale = obs[POSE_SCALE].detach().to("cpu", torch.float64).reshape(batch, -1)
+        offset = obs[POSE_OFFSET].detach().to("cpu", torch.float64).reshape(batch, -1)
+        out: list[list[int] | None] = []
+        for i in range(batch):
+            up = contact_surface.contact_surface_up(
+                depth[i].numpy() * to_m,
+                intr[i].numpy(),
+                pose[i].numpy(),
+                None if ext is None else ext[i].numpy(),
+            )
+            out.append(contact_surface.surface_up_bins(up, scale[i].numpy(), offset[i].numpy()))
+        return out
 
     @staticmethod
     def _candidates(
@@ -426,6 +479,10 @@ class PromptStep(SameFeaturesStep):
             "keyframes": self.keyframes,
             "step_prompts": self.step_prompts,
             "keyframe_steps": self.keyframe_steps,
+            "cause_surface": self.cause_surface,
+            "depth_key": self.depth_key,
+            "depth_unit": self.depth_unit,
+            "intrinsics_key": self.intrinsics_key,
         }
 
 

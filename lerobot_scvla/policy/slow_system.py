@@ -37,6 +37,7 @@ from numpy.typing import NDArray
 from lerobot_scvla import keys
 from lerobot_scvla import pose as pose_lib
 from lerobot_scvla.experts.base import Expert, ExpertFeedback
+from lerobot_scvla.policy import contact_surface
 from lerobot_scvla.policy.configuration_blocks import FAST_RESAMPLE, FAST_THEN_EXPERTS, SLOW_SYSTEMS
 from lerobot_scvla.policy.decoding import DecodeResult
 from lerobot_scvla.policy.text import pose_text, prompts
@@ -66,6 +67,8 @@ class SlowSettings:
             finish, the cause may be the gripper (:mod:`lerobot_scvla.policy.keyframe_slow_system`).
         quote_gripper: the keyframe prompts quote the executed keyframe's gripper command (a checkpoint
             trained on ``observation.attempt.gripper``; older keyframe checkpoints were not).
+        cause_surface: the cause prompt quotes the surface at the executed contact
+            (``--policy.ablations.cause_surface``).
     """
 
     max_corrections: int = 3
@@ -76,6 +79,7 @@ class SlowSettings:
     resample_temperature: float = 1.0
     keyframes: bool = False
     quote_gripper: bool = False
+    cause_surface: bool = False
 
     @classmethod
     def from_config(cls, config: SCVLAConfig) -> SlowSettings:
@@ -89,6 +93,7 @@ class SlowSettings:
             resample_temperature=config.ablations.resample_temperature,
             keyframes=config.with_gripper,
             quote_gripper=config.with_gripper and keys.ATTEMPT_GRIPPER in config.input_features,
+            cause_surface=config.ablations.cause_surface and not config.with_gripper,
         )
 
     def gripper(self, obs: SlowObservation) -> bool | None:
@@ -345,12 +350,28 @@ class ModelSlowSystem(SelfCorrection):
     def cause(self, obs: SlowObservation, executed_pose: NDArray[np.float64]) -> FailureCause:
         bins = obs.normalizer.bins(executed_pose)
         text = prompts.render_cause_prompt(
-            obs.task, bins, self.settings.keyframes, self.settings.gripper(obs)
+            obs.task,
+            bins,
+            self.settings.keyframes,
+            self.settings.gripper(obs),
+            surface_bins=self._surface_bins(obs, executed_pose) if self.settings.cause_surface else False,
         )
         result = self._ask(prompts.CAUSE, text, obs)
         if not result.parsed:  # every expert (articulated tasks), or the most common keyframe fault
             return FailureCause.POSITION if self.settings.keyframes else FailureCause.BOTH
         return FailureCause.from_word(result.values[0])  # type: ignore[index]
+
+    @staticmethod
+    def _surface_bins(obs: SlowObservation, executed_pose: NDArray[np.float64]) -> list[int] | None:
+        if obs.depth is None or obs.intrinsics is None:
+            raise ValueError(
+                "This checkpoint's cause prompt quotes the surface at the contact "
+                "(--policy.ablations.cause_surface=true), which needs observation.images.depth and "
+                "observation.camera.intrinsics; the observation lacks them (the library's envs and builders "
+                "provide both)."
+            )
+        up = contact_surface.contact_surface_up(obs.depth, obs.intrinsics, executed_pose, obs.extrinsics)
+        return contact_surface.surface_up_bins(up, obs.normalizer.scale, obs.normalizer.offset)
 
     @override
     def experts(

@@ -38,7 +38,8 @@ def test_each_family_sees_only_its_inputs():
     assert params[prompts.FAST] == ["task", "step"]  # step: the keyframe's place in the plan (keyframe tasks)
     # keyframe: which question; gripper_open: the keyframe's gripper command the policy sent
     assert params[prompts.DETECT] == ["task", "executed_bins", "keyframe", "gripper_open"]
-    assert params[prompts.CAUSE] == ["task", "executed_bins", "keyframe", "gripper_open"]
+    # surface_bins: the surface at the executed contact (--policy.ablations.cause_surface), off by default
+    assert params[prompts.CAUSE] == ["task", "executed_bins", "keyframe", "gripper_open", "surface_bins"]
     assert params[prompts.CORRECT] == ["task", "failed_bins", "cause", "candidate_bins"]
     keyframe_correct = list(inspect.signature(prompts.render_keyframe_correct_prompt).parameters)
     assert keyframe_correct == ["task", "failed_bins", "cause", "gripper_open"]

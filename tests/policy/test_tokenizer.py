@@ -8,7 +8,7 @@ from lerobot_scvla.policy.tokenizer import TOKENIZER_FILE, WordTokenizer, defaul
 
 # The default vocabulary's fingerprint. If it changes, old checkpoints still load their own saved vocabulary,
 # but a fresh policy's ids differ: update it deliberately (it follows the prompt templates' words).
-GOLDEN_FINGERPRINT = "c97d79af79daf7bd155119da54bd2d0cdf6cfb3529b1e0f2d1829ba683f4dc30"
+GOLDEN_FINGERPRINT = "239316d32611b9729d203875390d1e0c2fa7b5045b228b55b550f4dd19796fbc"
 
 
 def test_vocabulary_is_deterministic_and_has_single_token_bins():

@@ -75,6 +75,11 @@ CAUSE_TEMPLATE = (
     "{executed} It did not {task}. Was the failure caused by position, rotation, or both? "
     "Please answer position, rotation, or both."
 )
+SURFACE_TEMPLATE = "The surface at the contact point faces the up 3D direction [{}, {}, {}]."
+"""The cause prompt's optional surface fact (``--policy.ablations.cause_surface``): the approach square to the
+surface at the executed contact, in the bins of the pose's up direction
+(:mod:`lerobot_scvla.policy.contact_surface`)."""
+NO_SURFACE_SENTENCE = "The surface at the contact point is not seen."
 CORRECT_TEMPLATE = (
     "The pose where the {failed} failed to {task} because of {cause}. "
     "The {expert} expert suggests the pose where the {candidate}. "
@@ -221,15 +226,38 @@ def render_cause_prompt(
     executed_bins: Sequence[int] | NDArray[np.int64],
     keyframe: bool = False,
     gripper_open: bool | None = None,
+    surface_bins: Sequence[int] | None | bool = False,
 ) -> str:
     """Failure cause: position, rotation or both (with ``keyframe``: position, rotation or the gripper).
 
-    ``gripper_open`` quotes the executed keyframe's gripper command, as in :func:`render_detect_prompt`.
+    Args:
+        task: the plain task.
+        executed_bins: the executed pose's 9 bins.
+        keyframe: the keyframe prompt.
+        gripper_open: quotes the executed keyframe's gripper command, as in :func:`render_detect_prompt`.
+        surface_bins: ``False``: the paper's prompt; else the surface fact after the executed pose
+            (:data:`SURFACE_TEMPLATE` with the 3 bins of :func:`~lerobot_scvla.policy.contact_surface.
+            surface_up_bins`, or :data:`NO_SURFACE_SENTENCE` for ``None``: no plane fits at the contact).
     """
     template = KEYFRAME_CAUSE_TEMPLATE if keyframe else CAUSE_TEMPLATE
-    return template.format(
-        executed=executed_pose_sentence(executed_bins, gripper_open), task=_check_task(task)
-    )
+    executed = executed_pose_sentence(executed_bins, gripper_open)
+    if surface_bins is not False:
+        executed = f"{executed} {surface_sentence(surface_bins)}"  # type: ignore[arg-type]
+    return template.format(executed=executed, task=_check_task(task))
+
+
+def surface_sentence(surface_bins: Sequence[int] | None) -> str:
+    """The surface fact of the cause prompt: :data:`SURFACE_TEMPLATE`, or :data:`NO_SURFACE_SENTENCE`.
+
+    Raises:
+        ValueError: for other than 3 bins.
+    """
+    if surface_bins is None:
+        return NO_SURFACE_SENTENCE
+    values = [int(b) for b in surface_bins]
+    if len(values) != 3:
+        raise ValueError(f"The surface direction has 3 bins; got {len(values)}.")
+    return SURFACE_TEMPLATE.format(*values)
 
 
 def answered_causes(keyframe: bool = False) -> tuple[FailureCause, ...]:
@@ -327,6 +355,8 @@ def template_texts() -> tuple[str, ...]:
         EXECUTED_TEMPLATE,
         DETECT_TEMPLATE,
         CAUSE_TEMPLATE,
+        SURFACE_TEMPLATE,
+        NO_SURFACE_SENTENCE,
         CORRECT_TEMPLATE,
         GENERIC_QUESTION_TEMPLATE,
         KEYFRAME_QUESTION_TEMPLATE,
@@ -370,6 +400,9 @@ __all__ = [
     "pose_answer",
     "render_answer",
     "render_cause_prompt",
+    "surface_sentence",
+    "SURFACE_TEMPLATE",
+    "NO_SURFACE_SENTENCE",
     "render_correct_prompt",
     "render_detect_prompt",
     "render_fast_prompt",
