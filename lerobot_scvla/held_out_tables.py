@@ -34,8 +34,9 @@ def training_summary(checkpoint: str | Path) -> dict[str, Any]:
         ``dataset`` (repo id), ``steps`` (the run's schedule), ``trained_steps`` (the step this checkpoint
         was saved at, from LeRobot's ``training_state/training_step.json`` beside it; ``None`` if absent),
         ``batch_size``, ``families`` (the prompt families' sampling weights, those above zero),
-        ``cause_balance``, ``view_rotation_deg`` and the tiny backbone's ``image_grid`` and
-        ``vision_trainable_stages`` (``None`` for another backbone).
+        ``cause_balance``, ``view_rotation_deg``, ``cause_surface`` (the cause prompt quotes the surface
+        at the contact) and the tiny backbone's ``image_grid`` and ``vision_trainable_stages`` (``None`` for
+        another backbone).
     """
     path = Path(checkpoint) / "train_config.json"
     if not path.is_file():
@@ -65,6 +66,7 @@ def training_summary(checkpoint: str | Path) -> dict[str, Any]:
         "families": families,
         "cause_balance": co.get("cause_balance"),
         "view_rotation_deg": policy.get("augment", {}).get("view_rotation_deg"),
+        "cause_surface": bool(policy.get("ablations", {}).get("cause_surface", False)),
         "image_grid": tiny.get("image_grid"),
         "vision_trainable_stages": tiny.get("vision_trainable_stages"),
     }
@@ -92,6 +94,8 @@ def _training_label(data: Mapping[str, Any]) -> str:
         parts.append(f"view rotation {t['view_rotation_deg']:g}°")
     if t.get("cause_balance"):
         parts.append("cause balance")
+    if t.get("cause_surface"):
+        parts.append("the surface at the contact quoted")
     return ", ".join(parts)
 
 

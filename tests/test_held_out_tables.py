@@ -78,6 +78,7 @@ def test_training_summary_reads_the_checkpoint_train_config(tmp_path: Path) -> N
                 "correct_weight": 0.0,
             },
             "augment": {"view_rotation_deg": 5.0},
+            "ablations": {"cause_surface": True},
             "backbone": "tiny",
             "tiny": {"image_grid": 8, "vision_trainable_stages": 2},
         },
@@ -92,7 +93,7 @@ def test_training_summary_reads_the_checkpoint_train_config(tmp_path: Path) -> N
     )
     assert (
         "Trained on `local/x`, 40 steps × 4, cause 2, 8×8 image tokens, the encoder's last 2 stages trained, "
-        "view rotation 5°." in table
+        "view rotation 5°, the surface at the contact quoted." in table
     )
 
 
