@@ -9,7 +9,9 @@ from lerobot_scvla import keys
 EXPERTS = ("depth", "repeat", "learned", "grasp")
 """The names :func:`lerobot_scvla.experts.factory.make_expert` knows (``--policy.experts.name``)."""
 
-DEPTH_UNITS = ("m", "mm")
+METRES_PER_DEPTH_UNIT: dict[str, float] = {"m": 1.0, "mm": 1e-3}
+"""What one unit of loaded depth is in metres (``--policy.experts.depth_unit``)."""
+DEPTH_UNITS = tuple(METRES_PER_DEPTH_UNIT)
 
 
 @dataclass

@@ -66,7 +66,7 @@ class RGBDView:
     @classmethod
     def create(
         cls,
-        rgb: Any,
+        rgb: Any | None,
         depth: Any,
         intrinsics: Any,
         extrinsics: Any = None,
@@ -74,10 +74,11 @@ class RGBDView:
     ) -> RGBDView:
         """Builds a view from arrays or tensors in any of the layouts the datasets and the env use.
 
-        ``rgb`` is uint8 HWC or float CHW/HWC in [0, 1]; ``depth`` is ``(H, W)``, ``(H, W, 1)`` or
-        ``(1, H, W)`` in metres; ``intrinsics`` is 9 or 3x3 values and ``extrinsics`` 12 or 3x4 values
-        (flattened or not). An RGB image of another resolution than the depth map is resized to it (depth and
-        intrinsics belong together).
+        ``rgb`` is uint8 HWC or float CHW/HWC in [0, 1], or ``None`` for a depth-only view (a black image:
+        the geometry alone, as the cause prompt's surface fit reads it); ``depth`` is ``(H, W)``,
+        ``(H, W, 1)`` or ``(1, H, W)`` in metres; ``intrinsics`` is 9 or 3x3 values and ``extrinsics`` 12
+        or 3x4 values (flattened or not). An RGB image of another resolution than the depth map is resized to
+        it (depth and intrinsics belong together).
 
         Raises:
             ValueError: naming the input of a wrong shape.
@@ -92,7 +93,7 @@ class RGBDView:
         d = np.where(np.isfinite(d) & (d > 0), d, 0.0).astype(np.float32)
         k = _as_array(intrinsics, (3, 3), "intrinsics")
         ext = None if extrinsics is None else _as_array(extrinsics, (3, 4), "extrinsics")
-        image = _rgb_uint8(rgb)
+        image = np.zeros((*d.shape, 3), np.uint8) if rgb is None else _rgb_uint8(rgb)
         if image.shape[:2] != d.shape:
             image = _resize_rgb(image, *d.shape)
         return cls(image, d, k, ext, " ".join(str(task).split()))

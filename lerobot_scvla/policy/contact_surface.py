@@ -44,10 +44,7 @@ def contact_surface_up(
         near the contact or no plane fits there.
     """
     pose = np.asarray(executed_pose, dtype=np.float64).reshape(-1)[: pose_lib.POSE_DIM]
-    d = np.asarray(depth, dtype=np.float32)
-    d = d.reshape(d.shape[-2:]) if d.ndim == 3 and d.shape[0] == 1 else d
-    d = d[..., 0] if d.ndim == 3 else d
-    view = RGBDView.create(np.zeros((*d.shape, 3), np.uint8), d, intrinsics, extrinsics)
+    view = RGBDView.create(None, depth, intrinsics, extrinsics)
     if not view.valid.any():
         return None
     u, v = view.pixel_of(pose[pose_lib.POINT])

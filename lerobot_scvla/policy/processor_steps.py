@@ -32,6 +32,7 @@ from lerobot.processor import ProcessorStep, ProcessorStepRegistry
 
 from lerobot_scvla import keys
 from lerobot_scvla import pose as pose_lib
+from lerobot_scvla.experts.configuration_experts import METRES_PER_DEPTH_UNIT
 from lerobot_scvla.policy import contact_surface
 from lerobot_scvla.policy.text import pose_text, prompts
 from lerobot_scvla.schema import FailureCause
@@ -421,7 +422,7 @@ class PromptStep(SameFeaturesStep):
                 f"which needs {', '.join(missing)}; the batch lacks them. Train on a dataset of the "
                 "library's builders (they store depth and intrinsics) or turn the option off."
             )
-        to_m = 1e-3 if self.depth_unit == "mm" else 1.0
+        to_m = METRES_PER_DEPTH_UNIT[self.depth_unit]
         depth = (
             obs[self.depth_key]
             .detach()

@@ -7,6 +7,7 @@ from typing import TYPE_CHECKING, Any
 from torch import Tensor
 
 from lerobot_scvla import keys
+from lerobot_scvla.experts.configuration_experts import METRES_PER_DEPTH_UNIT
 from lerobot_scvla.policy.rollout_logging import batch_int, batch_normalizer, batch_row
 from lerobot_scvla.policy.slow_system import SlowObservation
 from lerobot_scvla.policy.text import prompts
@@ -38,7 +39,7 @@ def observation_from_batch(
             images[role] = batch[key][i]
     depth = batch_row(batch.get(config.experts.depth_key), i)
     if depth is not None:
-        depth = depth.reshape(depth.shape[-2:]) * (1e-3 if config.experts.depth_unit == "mm" else 1.0)
+        depth = depth.reshape(depth.shape[-2:]) * METRES_PER_DEPTH_UNIT[config.experts.depth_unit]
     intrinsics = batch_row(batch.get(config.experts.intrinsics_key), i)
     extrinsics = batch_row(batch.get(keys.EXTRINSICS), i)
     oracle_success = batch.get(keys.OBS_ORACLE_SUCCESS)
