@@ -81,7 +81,9 @@ def detection_accuracy(
     Each failure is asked once (a failure's correction frames share its attempt). Detection is reported at
     ``threshold`` (the checkpoint's ``detect_threshold`` when ``None``) and swept over :data:`THRESHOLDS`. A
     keyframe checkpoint (7-DoF action) on a keyframe fault dataset is asked its keyframe prompts (can the
-    task still finish; position, rotation or gripper).
+    task still finish; position, rotation or gripper). Each answered failure is also listed
+    (``cause_answers``) with where its executed contact lay (:class:`ContactPlaces`), so the cause's errors
+    can be read by place.
     """
     import torch
     from lerobot.policies.factory import make_pre_post_processors
@@ -100,6 +102,8 @@ def detection_accuracy(
     cause_right = Counter()
     cause_n = Counter()
     confusion: Counter[tuple[str, str]] = Counter()
+    place_of = ContactPlaces(root) if not policy.config.with_gripper else (lambda item: {})
+    answers: list[dict[str, Any]] = []
     for i in range(len(ds)):
         item = ds[i]
         fid = int(item[keys.FAILURE_ID])
@@ -121,6 +125,7 @@ def detection_accuracy(
                 cause_n[key] += 1
                 cause_right[key] += int(answer is truth)
                 confusion[key, answer.word] += 1
+                answers.append({"failure_id": fid, "cause": key, "answer": answer.word, **place_of(item)})
                 if corrections is not None and fid >= 0:
                     corrections.add(key, policy.slow_system, obs, answer, item[keys.ACTION].numpy())
     out = detection_figures(p_yes, policy.config.slow.detect_threshold if threshold is None else threshold)
@@ -128,9 +133,55 @@ def detection_accuracy(
     out["cause_n"] = dict(cause_n)
     words = [c.word for c in causes]
     out["cause_confusion"] = {t: {a: confusion[t, a] for a in words} for t in words if cause_n[t]}
+    out["cause_answers"] = answers
     if corrections is not None:
         out["correction"] = corrections.figures()
     return out
+
+
+class ContactPlaces:
+    """Where each held-out failure's executed contact lay (:mod:`lerobot_scvla.sim.contact_place`).
+
+    The scene is drawn again from the frame's scene key and the dataset's build record (pure geometry); a
+    frame whose scene does not regenerate its camera (another seed or asset source), or a keyframe fault
+    without a scene key, gets no place.
+    """
+
+    def __init__(self, root: Path) -> None:
+        from lerobot_scvla.viz.log_sample import build_assets, build_seed, build_split_file
+
+        self.seed = build_seed(root)
+        self.assets = build_assets(root)
+        self.split_file = build_split_file(root)
+
+    def __call__(self, item: Any) -> dict[str, Any]:
+        """``{"category", "place", "edge_px", "rotation_error_deg"}`` of a frame, ``{}`` if unknown."""
+        import numpy as np
+
+        from lerobot_scvla.sim.contact_place import contact_place
+        from lerobot_scvla.sim.spec import make_scene_spec
+        from lerobot_scvla.viz.log_sample import scene_key_of
+
+        key = scene_key_of(item, -1 if self.seed is None else self.seed)
+        if key is None or key.seed < 0 or keys.EXTRINSICS not in item:
+            return {}
+        front = item[keys.FRONT]
+        size = (int(front.shape[-1]), int(front.shape[-2]))  # (3, H, W)
+        try:
+            spec = make_scene_spec(key, size, assets=self.assets, split_file=self.split_file)
+        except (KeyError, ValueError):  # no generator or object for the category
+            return {}
+        extrinsics = np.asarray(item[keys.EXTRINSICS], dtype=np.float64).reshape(3, 4)
+        if not np.allclose(spec.camera.extrinsics, extrinsics, atol=1e-3):
+            return {}
+        place = contact_place(spec, np.asarray(item[keys.ATTEMPT_POSE], dtype=np.float64))
+        edge = None if np.isnan(place.edge_px) else round(place.edge_px, 2)
+        return {
+            "category": key.category,
+            "place": place.place,
+            "edge_px": edge,
+            "rotation_error_deg": round(place.rotation_error_deg, 2),
+        }
 
 
 class KeyframeCorrections:

@@ -2,7 +2,8 @@
 
 A held-out results file holds, under ``held_out``, detection and cause accuracy per true cause and the cause's
 confusion matrix on a test-split dataset's frames, and under ``training`` what the checkpoint was trained on
-(:func:`training_summary`). One file renders as its confusion matrix (:func:`render_cause_confusion`); several
+(:func:`training_summary`). One file renders as its confusion matrix (:func:`render_cause_confusion`), and
+by where the failures' contacts lay when the file lists its answers (:func:`render_cause_places`); several
 named in one marker render as a row each (:func:`render_cause_comparison`), for checkpoints asked about the
 same held-out frames.
 """
@@ -124,7 +125,53 @@ def render_cause_confusion(data: Mapping[str, Any]) -> str:
         cells = [f"{truth} ({held['cause_n'][truth]})", *(str(row.get(w, 0)) for w in words)]
         lines.append("| " + " | ".join([*cells, f"{held['cause'][truth]:.2f}"]) + " |")
     trained = f"Trained on {_training_label(data)}. " if data.get("training") else ""
-    return "\n".join([*lines, "", trained + _footer([data])]) + "\n"
+    places = render_cause_places(held.get("cause_answers") or [], words)
+    return "\n".join([*lines, "", *places, trained + _footer([data])]) + "\n"
+
+
+EDGE_BAND_PX = 3.0
+"""A contact whose image point is within this many pixels of the seen region's edge is "at the edge"."""
+
+
+def render_cause_places(answers: Sequence[Mapping[str, Any]], words: Sequence[str]) -> list[str]:
+    """The cause's answers by where the executed contact lay, as table lines (``[]`` without places).
+
+    ``answers`` are a held-out file's ``cause_answers``, each with ``cause``, ``answer`` and, when its scene
+    regenerated, ``place`` and ``edge_px`` (:mod:`lerobot_scvla.sim.contact_place`). A row per true cause and
+    place: the failures, their answers and the share right, split at :data:`EDGE_BAND_PX` from the region's
+    edge (the failures whose region is not seen count in neither split).
+    """
+    placed = [a for a in answers if a.get("place")]
+    if not placed:
+        return []
+    edge = f"{EDGE_BAND_PX:g} px"
+    lines = [
+        "By where the executed contact lay (the scene drawn again from its key), and whether its image point "
+        f"is within {edge} of the seen region's edge:",
+        "",
+        f"| true cause | contact | failures | {' | '.join(words)} | right | right, within {edge} of the edge "
+        f"| right, farther |",
+        "|---|---|---|" + "---|" * len(words) + "---|---|---|",
+    ]
+
+    def share(rows: Sequence[Mapping[str, Any]]) -> str:
+        right = sum(r["answer"] == r["cause"] for r in rows)
+        return f"{right}/{len(rows)}" if rows else "—"
+
+    for truth in words:
+        rows = [a for a in placed if a["cause"] == truth]
+        counts: dict[str, int] = {}
+        for a in rows:
+            counts[a["place"]] = counts.get(a["place"], 0) + 1
+        for place in sorted(counts, key=lambda k: (-counts[k], k)):
+            group = [a for a in rows if a["place"] == place]
+            near = [a for a in group if a.get("edge_px") is not None and abs(a["edge_px"]) <= EDGE_BAND_PX]
+            far = [a for a in group if a.get("edge_px") is not None and abs(a["edge_px"]) > EDGE_BAND_PX]
+            answered = [str(sum(a["answer"] == w for a in group)) for w in words]
+            right = sum(a["answer"] == truth for a in group) / len(group)
+            cells = [truth, place, str(len(group)), *answered, f"{right:.2f}", share(near), share(far)]
+            lines.append("| " + " | ".join(cells) + " |")
+    return [*lines, ""]
 
 
 def render_cause_comparison(files: Sequence[Mapping[str, Any]]) -> str:
@@ -160,5 +207,6 @@ __all__ = [
     "is_held_out",
     "render_cause_comparison",
     "render_cause_confusion",
+    "render_cause_places",
     "training_summary",
 ]

@@ -11,6 +11,7 @@ from lerobot_scvla.held_out_tables import (
     is_held_out,
     render_cause_comparison,
     render_cause_confusion,
+    render_cause_places,
     training_summary,
 )
 from lerobot_scvla.results_tables import update_document
@@ -46,6 +47,30 @@ def test_confusion_table_has_a_row_per_true_cause_with_its_accuracy() -> None:
     assert "| position (10) | 8 | 1 | 1 | 0.80 |" in table
     assert "| both (10) | 2 | 3 | 5 | 0.50 |" in table
     assert "`0123456789ab`" in table
+
+
+def test_answers_render_by_where_the_contact_lay() -> None:
+    """Each true cause and place is a row: its answers, the share right, split at the region's edge."""
+    off = "on the target part, off the region"
+    answers = [
+        {"cause": "both", "answer": "both", "place": "on the object's body", "edge_px": 12.0},
+        {"cause": "both", "answer": "position", "place": "on the object's body", "edge_px": 2.0},
+        {"cause": "both", "answer": "rotation", "place": "on the object's body", "edge_px": 9.5},
+        {"cause": "both", "answer": "rotation", "place": off, "edge_px": 1.0},
+        {"cause": "rotation", "answer": "rotation", "place": "on the region", "edge_px": None},
+        {"cause": "position", "answer": "position"},  # its scene did not regenerate: no place
+    ]
+    data = _held({"position": 0.8, "rotation": 0.9, "both": 0.5}, CONFUSION)
+    data["held_out"]["cause_answers"] = answers
+    table = render_cause_confusion(data)
+    assert "| both | on the object's body | 3 | 1 | 1 | 1 | 0.33 | 0/1 | 1/2 |" in table
+    assert "| both | on the target part, off the region | 1 | 0 | 1 | 0 | 0.00 | 0/1 | — |" in table
+    assert "| rotation | on the region | 1 | 0 | 1 | 0 | 1.00 | — | — |" in table
+    assert "\n| position | on" not in table  # no place: counted in the confusion matrix only
+    assert render_cause_places([{"cause": "both", "answer": "both"}], ["both"]) == []
+    assert "By where" not in render_cause_confusion(
+        _held({"position": 0.8, "rotation": 0.9, "both": 0.5}, CONFUSION)
+    )
 
 
 def test_comparison_has_a_row_per_checkpoint_and_its_lowest_cause() -> None:

@@ -251,3 +251,26 @@ def test_relabel_config_checks_its_fold_experts():
         RelabelConfig(experts="learned", expert_path="x", fold_expert_paths=["a", "b"])
     with pytest.raises(ValueError, match="at least 2"):
         RelabelConfig(experts="learned", fold_expert_paths=["a"])
+
+
+def test_held_out_contact_places_agree_with_the_stored_causes(tiny_dataset, loaded):
+    """figure_slow_system's places: every failure's scene regenerates, and its place matches its cause."""
+    from lerobot_scvla.sim.contact_place import ON_REGION, PLACES
+    from tests.conftest import load_example
+
+    _, items = loaded
+    place_of = load_example("figure_slow_system").ContactPlaces(tiny_dataset.root)
+    failures = [it for it in items if int(it[keys.FAILURE_ID]) >= 0]
+    assert failures
+    for item in failures:
+        cause = FailureCause(int(item[keys.ATTEMPT_CAUSE]))
+        place = place_of(item)
+        assert place["category"] == list(ALL_CATEGORIES)[int(item[keys.SCENE_CATEGORY])]
+        assert place["place"] in PLACES
+        if cause in (FailureCause.POSITION, FailureCause.BOTH):
+            assert place["place"] != ON_REGION
+        elif cause is FailureCause.ROTATION:
+            assert place["place"] == ON_REGION
+        assert (place["rotation_error_deg"] > 30.0) == (cause in (FailureCause.ROTATION, FailureCause.BOTH))
+    moved = {**failures[0], keys.EXTRINSICS: failures[0][keys.EXTRINSICS] + 1.0}  # not this scene's camera
+    assert place_of(moved) == {}
