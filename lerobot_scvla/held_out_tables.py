@@ -34,7 +34,8 @@ def training_summary(checkpoint: str | Path) -> dict[str, Any]:
     Returns:
         ``dataset`` (repo id), ``steps`` (the run's schedule), ``trained_steps`` (the step this checkpoint
         was saved at, from LeRobot's ``training_state/training_step.json`` beside it; ``None`` if absent),
-        ``batch_size``, ``families`` (the prompt families' sampling weights, those above zero),
+        ``batch_size``, ``seed`` (the run's ``--seed``), ``optimizer_lr`` (the peak learning rate),
+        ``families`` (the prompt families' sampling weights, those above zero),
         ``cause_balance``, ``view_rotation_deg``, ``cause_surface`` (the cause prompt quotes the surface
         at the contact) and the tiny backbone's ``image_grid`` and ``vision_trainable_stages`` (``None`` for
         another backbone).
@@ -64,6 +65,8 @@ def training_summary(checkpoint: str | Path) -> dict[str, Any]:
         "steps": cfg.get("steps"),
         "trained_steps": trained_steps,
         "batch_size": cfg.get("batch_size"),
+        "seed": cfg.get("seed"),
+        "optimizer_lr": policy.get("optimizer_lr"),
         "families": families,
         "cause_balance": co.get("cause_balance"),
         "view_rotation_deg": policy.get("augment", {}).get("view_rotation_deg"),
@@ -97,6 +100,10 @@ def _training_label(data: Mapping[str, Any]) -> str:
         parts.append("cause balance")
     if t.get("cause_surface"):
         parts.append("the surface at the contact quoted")
+    if t.get("optimizer_lr") is not None:
+        parts.append(f"peak lr {t['optimizer_lr']:g}")
+    if t.get("seed") is not None:
+        parts.append(f"seed {t['seed']}")
     return ", ".join(parts)
 
 
@@ -139,7 +146,8 @@ def render_cause_places(answers: Sequence[Mapping[str, Any]], words: Sequence[st
     ``answers`` are a held-out file's ``cause_answers``, each with ``cause``, ``answer`` and, when its scene
     regenerated, ``place`` and ``edge_px`` (:mod:`lerobot_scvla.sim.contact_place`). A row per true cause and
     place: the failures, their answers and the share right, split at :data:`EDGE_BAND_PX` from the region's
-    edge (the failures whose region is not seen count in neither split).
+    edge (the failures whose region is not seen count in neither split); then the answers by the executed
+    pose's tilt (``rotation_error_deg``) in :data:`TILT_BANDS_DEG`.
     """
     placed = [a for a in answers if a.get("place")]
     if not placed:
@@ -171,6 +179,37 @@ def render_cause_places(answers: Sequence[Mapping[str, Any]], words: Sequence[st
             right = sum(a["answer"] == truth for a in group) / len(group)
             cells = [truth, place, str(len(group)), *answered, f"{right:.2f}", share(near), share(far)]
             lines.append("| " + " | ".join(cells) + " |")
+    return [*lines, "", *_tilt_lines(answers)]
+
+
+TILT_BANDS_DEG = (30.0, 40.0, 50.0, 60.0)
+"""The edges of the tilt bands (degrees of the executed up from the movable plane's inward normal); the
+first is the rotation error's threshold."""
+
+
+def _tilt_lines(answers: Sequence[Mapping[str, Any]]) -> list[str]:
+    """The answers by the executed pose's tilt: whether a rotation error was seen right, and the cause."""
+    tilted = [a for a in answers if a.get("rotation_error_deg") is not None]
+    if not tilted:
+        return []
+    rotation_words = ("rotation", "both")
+    edges = (0.0, *TILT_BANDS_DEG, math.inf)
+    lines = [
+        "By the executed up's tilt from the movable plane's normal (a rotation error above "
+        f"{TILT_BANDS_DEG[0]:g}°): whether the answer saw the rotation error right, and the cause:",
+        "",
+        "| tilt | failures | rotation error seen right | cause right |",
+        "|---|---|---|---|",
+    ]
+    for lo, hi in zip(edges[:-1], edges[1:], strict=True):
+        group = [a for a in tilted if lo <= a["rotation_error_deg"] < hi]
+        if not group:
+            continue
+        seen = sum((a["answer"] in rotation_words) == (a["cause"] in rotation_words) for a in group)
+        right = sum(a["answer"] == a["cause"] for a in group)
+        band = f"{lo:g}–{hi:g}°" if math.isfinite(hi) else f"≥ {lo:g}°"
+        n = len(group)
+        lines.append(f"| {band} | {n} | {seen / n:.2f} | {right / n:.2f} |")
     return [*lines, ""]
 
 

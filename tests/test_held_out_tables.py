@@ -67,6 +67,14 @@ def test_answers_render_by_where_the_contact_lay() -> None:
     assert "| both | on the target part, off the region | 1 | 0 | 1 | 0 | 0.00 | 0/1 | — |" in table
     assert "| rotation | on the region | 1 | 0 | 1 | 0 | 1.00 | — | — |" in table
     assert "\n| position | on" not in table  # no place: counted in the confusion matrix only
+    assert "By the executed up's tilt" not in table  # the answers carry no tilt
+    for a, tilt in zip(answers, (55.0, 45.0, 35.0, 62.0, 70.0, 10.0), strict=True):
+        a["rotation_error_deg"] = tilt
+    table = render_cause_confusion(data)
+    assert "| 0–30° | 1 | 1.00 | 1.00 |" in table  # a position failure answered position: no rotation seen
+    assert "| 30–40° | 1 | 1.00 | 0.00 |" in table  # both answered rotation: the rotation seen, not the place
+    assert "| 40–50° | 1 | 0.00 | 0.00 |" in table  # both answered position: the rotation missed
+    assert "| ≥ 60° | 2 | 1.00 | 0.50 |" in table
     assert render_cause_places([{"cause": "both", "answer": "both"}], ["both"]) == []
     assert "By where" not in render_cause_confusion(
         _held({"position": 0.8, "rotation": 0.9, "both": 0.5}, CONFUSION)
@@ -95,7 +103,9 @@ def test_training_summary_reads_the_checkpoint_train_config(tmp_path: Path) -> N
         "dataset": {"repo_id": "local/x"},
         "steps": 40,
         "batch_size": 4,
+        "seed": 2,
         "policy": {
+            "optimizer_lr": 1e-3,
             "cofinetune": {
                 "fast_weight": 0.0,
                 "detect_weight": 0.0,
@@ -113,12 +123,13 @@ def test_training_summary_reads_the_checkpoint_train_config(tmp_path: Path) -> N
     assert summary["families"] == {"cause": 2.0} and summary["steps"] == 40
     assert summary["view_rotation_deg"] == 5.0 and summary["image_grid"] == 8
     assert summary["vision_trainable_stages"] == 2 and summary["trained_steps"] is None
+    assert summary["seed"] == 2
     table = render_cause_confusion(
         {**_held({"position": 1, "rotation": 1, "both": 1}, CONFUSION), "training": summary}
     )
     assert (
         "Trained on `local/x`, 40 steps × 4, cause 2, 8×8 image tokens, the encoder's last 2 stages trained, "
-        "view rotation 5°, the surface at the contact quoted." in table
+        "view rotation 5°, the surface at the contact quoted, peak lr 0.001, seed 2." in table
     )
 
 
