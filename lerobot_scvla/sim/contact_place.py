@@ -1,4 +1,4 @@
-"""Where a failed attempt's contact lay, to read the cause's errors by (the scene's geometry, no simulation).
+"""Where a failed attempt's contact lay, from the scene's geometry (no simulation), to read cause errors by.
 
 A cause answer is judged against labels that depend on where the approach touched
 (:func:`lerobot_scvla.sim.labels.label_pose`): on the target's affordance region, on the target part off
@@ -25,7 +25,7 @@ ON_BODY = "on the object's body"
 OTHER_PART = "on another part"
 NOTHING = "on nothing (the floor)"
 PLACES = (ON_REGION, OFF_REGION, ON_BODY, OTHER_PART, NOTHING)
-"""Every place :func:`contact_place` names, in the order tables list them."""
+"""Every place :func:`contact_place` names."""
 
 __all__ = [
     "NOTHING",
