@@ -142,8 +142,9 @@ def detection_accuracy(
 class ContactPlaces:
     """Where each held-out failure's executed contact lay (:mod:`lerobot_scvla.sim.contact_place`).
 
-    The scene is drawn again from the frame's scene key and the dataset's build record (pure geometry); a
-    frame whose scene does not regenerate its camera (another seed or asset source), or a keyframe fault
+    The scene is drawn again from the frame's scene key and the dataset's build record
+    (:func:`~lerobot_scvla.viz.log_sample.regenerate_scene`, pure geometry); a frame whose scene does not
+    regenerate its camera (another seed or asset source), or a keyframe fault
     without a scene key, gets no place.
     """
 
@@ -159,20 +160,21 @@ class ContactPlaces:
         import numpy as np
 
         from lerobot_scvla.sim.contact_place import contact_place
-        from lerobot_scvla.sim.spec import make_scene_spec
-        from lerobot_scvla.viz.log_sample import scene_key_of
+        from lerobot_scvla.viz.log_sample import regenerate_scene, scene_key_of
+        from lerobot_scvla.viz.views import CameraFrame
 
         key = scene_key_of(item, -1 if self.seed is None else self.seed)
-        if key is None or key.seed < 0 or keys.EXTRINSICS not in item:
+        if key is None or key.seed < 0 or keys.EXTRINSICS not in item or keys.INTRINSICS not in item:
             return {}
-        front = item[keys.FRONT]
-        size = (int(front.shape[-1]), int(front.shape[-2]))  # (3, H, W)
-        try:
-            spec = make_scene_spec(key, size, assets=self.assets, split_file=self.split_file)
-        except (KeyError, ValueError):  # no generator or object for the category
-            return {}
-        extrinsics = np.asarray(item[keys.EXTRINSICS], dtype=np.float64).reshape(3, 4)
-        if not np.allclose(spec.camera.extrinsics, extrinsics, atol=1e-3):
+        front = item[keys.FRONT]  # (3, H, W)
+        cam = CameraFrame(
+            intrinsics=np.asarray(item[keys.INTRINSICS], dtype=np.float64).reshape(3, 3),
+            extrinsics=np.asarray(item[keys.EXTRINSICS], dtype=np.float64).reshape(3, 4),
+            width=int(front.shape[-1]),
+            height=int(front.shape[-2]),
+        )
+        spec, _ = regenerate_scene(key, cam, assets=self.assets, split_file=self.split_file)
+        if spec is None:
             return {}
         place = contact_place(spec, np.asarray(item[keys.ATTEMPT_POSE], dtype=np.float64))
         edge = None if np.isnan(place.edge_px) else round(place.edge_px, 2)

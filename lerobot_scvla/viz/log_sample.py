@@ -93,30 +93,46 @@ def scene_key_of(frame: Mapping[str, Any], seed: int) -> SceneKey | None:
     return SceneKey(cats[cat], SPLITS[split], seed, idx)
 
 
-def regenerate_affordance(
+def regenerate_scene(
     key: SceneKey, cam: CameraFrame, atol: float = 1e-3, assets: str = PROCEDURAL, split_file: str = ""
-) -> tuple[NDArray[np.bool_] | None, str]:
-    """The affordance mask of scene ``key``, if it regenerates with the frame's camera.
+) -> tuple[Any, str]:
+    """Scene ``key`` drawn again, if it regenerates with the frame's camera.
 
-    The scene is drawn again from its key (pure geometry, no rendering); it is the frame's scene only if the
-    regenerated camera extrinsics equal the frame's (a wrong seed would differ). ``assets`` is the dataset's
-    (:func:`build_assets`): the camera alone does not tell a procedural object from a PartNet one; so is
-    ``split_file`` (:func:`build_split_file`), which picks a PartNet split's objects.
+    The scene is drawn again from its key (pure geometry, no rendering) at the frame's image size; it is the
+    frame's scene only if the regenerated camera extrinsics equal the frame's (a wrong seed would differ).
+    ``assets`` is the dataset's (:func:`build_assets`): the camera alone does not tell a procedural object
+    from a PartNet one; so is ``split_file`` (:func:`build_split_file`), which picks a PartNet split's
+    objects.
 
     Returns:
-        ``(mask or None, why)``.
+        ``(spec, "")``, or ``(None, why not)``.
     """
-    from lerobot_scvla.sim.labels import affordance_mask
     from lerobot_scvla.sim.spec import make_scene_spec
 
     try:
         spec = make_scene_spec(key, (cam.width, cam.height), assets=assets, split_file=split_file)
     except ValueError as exc:  # no generator or object for the category
-        return None, f"affordance unknown: {exc}"
+        return None, str(exc)
     if not np.allclose(spec.camera.extrinsics, cam.extrinsics, atol=atol):
-        return None, (
-            f"affordance unknown: scene {key} does not regenerate this camera (another seed or asset source?)"
-        )
+        return None, f"scene {key} does not regenerate this camera (another seed or asset source?)"
+    return spec, ""
+
+
+def regenerate_affordance(
+    key: SceneKey, cam: CameraFrame, atol: float = 1e-3, assets: str = PROCEDURAL, split_file: str = ""
+) -> tuple[NDArray[np.bool_] | None, str]:
+    """The affordance mask of scene ``key``, if it regenerates with the frame's camera.
+
+    The scene comes from :func:`regenerate_scene`.
+
+    Returns:
+        ``(mask or None, why)``.
+    """
+    from lerobot_scvla.sim.labels import affordance_mask
+
+    spec, why_not = regenerate_scene(key, cam, atol, assets, split_file)
+    if spec is None:
+        return None, f"affordance unknown: {why_not}"
     return affordance_mask(spec), f"affordance regenerated from scene {key}"
 
 
